@@ -1,0 +1,1 @@
+"""Orchestration of the node graph, the hardware trial runner, experiment commands."""

@@ -1,0 +1,1 @@
+"""SAC with Adaptive Reward Normalization, baselines, learner and policy nodes."""
