@@ -1,0 +1,231 @@
+"""
+Precomputed stress response to unit nodal loads, and its on-disk cache.
+
+Linear elasticity makes an episode's stress history a sum of unit responses: a load F at a
+point becomes nodal forces w_k F on a few nodes (:class:`~lifespan_fea.fea.LoadMapper`), and
+the centroid stresses are sum_k w_k (F_x R[2 n_k] + F_y R[2 n_k + 1]), R[j] the stresses of
+a unit force on dof j. R is computed once per tool and mesh for every outline node (where
+contacts happen), by batched solves with one factorisation; rows for other nodes (loads
+inside the plate) are computed on first use. The outline part is cached on disk, keyed by
+a hash of the tool file's content, the mesh parameters and the code version.
+"""
+
+import hashlib
+import os
+import pathlib
+import tempfile
+from typing import Callable, Optional
+
+from lifespan_fea.fea import PlaneStressModel
+from lifespan_fea.mesh import Mesh
+import numpy as np
+
+#: Bump when the FEA or the cache layout changes, so old caches are not reused.
+CACHE_VERSION = 'response-v1'
+_BATCH = 256
+
+
+def node_von_mises_gain(rx: np.ndarray, ry: np.ndarray, n_elem: int) -> np.ndarray:
+    """
+    Largest von Mises stress per unit force at a node, over all force directions.
+
+    For rows rx, ry (k, 3E) of unit x and y forces, element e sees sigma = rx_e fx + ry_e fy
+    and vm^2 = sigma^T M sigma; the gain is sqrt(lambda_max) of the 2x2 matrix
+    [rx ry]^T M [rx ry], in closed form.
+    """
+    def blocks(r):
+        return r[:, :n_elem], r[:, n_elem:2 * n_elem], r[:, 2 * n_elem:]
+
+    def m_dot(a, b):
+        return a[0] * b[0] - 0.5 * (a[0] * b[1] + a[1] * b[0]) + a[1] * b[1] + 3.0 * a[2] * b[2]
+
+    bx, by = blocks(rx), blocks(ry)
+    cxx, cyy, cxy = m_dot(bx, bx), m_dot(by, by), m_dot(bx, by)
+    half_tr = 0.5 * (cxx + cyy)
+    lam = half_tr + np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + cxy ** 2, 0.0))
+    # A little slack keeps this an upper bound under rounding.
+    return np.sqrt(np.maximum(lam, 0.0)) * (1.0 + 1e-12)
+
+
+def cache_key(content_hash: str, mesh_key: str) -> str:
+    """Key of one (tool content, mesh parameters) pair."""
+    return hashlib.sha256(
+        ('%s|%s|%s' % (CACHE_VERSION, content_hash, mesh_key)).encode()).hexdigest()[:32]
+
+
+class ResponseBasis:
+    """
+    Rows R[dof] (3E,) of centroid stresses (sxx | syy | sxy blocks) per unit nodal force.
+
+    :param mesh: the tool mesh.
+    :param model_factory: builds the factorised :class:`PlaneStressModel`; called only when
+        rows are missing (a basis loaded from the cache never needs it for outline loads).
+    """
+
+    def __init__(self, mesh: Mesh, model_factory: Callable[[], PlaneStressModel]):
+        self.mesh = mesh
+        self._factory = model_factory
+        self._model: Optional[PlaneStressModel] = None
+        self.n_dof = 2 * len(mesh.nodes)
+        self.width = 3 * mesh.n_elements
+        self._row_of = -np.ones(self.n_dof, dtype=np.int64)
+        self._rows = np.zeros((0, self.width))
+        n_elem = mesh.n_elements
+        self._qn = np.zeros((0, n_elem))
+        self._q_of = -np.ones(len(mesh.nodes), dtype=np.int64)
+        self._edge_gain = np.zeros((0, 2, n_elem))
+        self._edge_slot = -np.ones(len(mesh.boundary_edges), dtype=np.int64)
+
+    @property
+    def model(self) -> PlaneStressModel:
+        """The factorised model (built on first use)."""
+        if self._model is None:
+            self._model = self._factory()
+        return self._model
+
+    @property
+    def n_rows(self) -> int:
+        """Number of dofs whose response is known."""
+        return int(np.sum(self._row_of >= 0))
+
+    def outline_dofs(self) -> np.ndarray:
+        """Dofs of every node on the outline that is not clamped."""
+        nodes = np.unique(self.mesh.boundary_edges)
+        nodes = nodes[~self.mesh.clamped[nodes]]
+        return np.sort(np.concatenate([2 * nodes, 2 * nodes + 1]))
+
+    def compute(self, dofs: np.ndarray) -> np.ndarray:
+        """Stress rows for unit forces on ``dofs`` (k,), by batched solves -> (k, 3E)."""
+        model = self.model
+        out = np.zeros((len(dofs), self.width))
+        for start in range(0, len(dofs), _BATCH):
+            chunk = dofs[start:start + _BATCH]
+            f = np.zeros((self.n_dof, len(chunk)))
+            f[chunk, np.arange(len(chunk))] = 1.0
+            free = ~np.repeat(self.mesh.clamped, 2)[chunk]
+            u = model.solve(f[:, free]) if free.any() else np.zeros((self.n_dof, 0))
+            block = np.zeros((self.width, len(chunk)))
+            block[:, free] = model.S @ u
+            out[start:start + len(chunk)] = block.T
+        return out
+
+    def precompute_outline(self) -> None:
+        """Compute the rows of every outline dof and the outline edges' gains."""
+        self.ensure(self.outline_dofs())
+        self.edge_gains()
+
+    def edge_gains(self, edges: Optional[np.ndarray] = None) -> np.ndarray:
+        """
+        (k, 2, E) gains of R_a - R_m and R_b - R_m for outline edges (a, b, m) (default all).
+
+        Along an edge the response to a load F at parameter s is sum_n N_n(s) R_n F; since
+        sum_n N_n = 1, moving the load changes it by dN_a (R_a - R_m) F + dN_b (R_b - R_m) F,
+        which these gains bound. Computed on first use and kept.
+        """
+        be = self.mesh.boundary_edges
+        edges = np.arange(len(be)) if edges is None else np.asarray(edges, dtype=np.int64)
+        missing = edges[self._edge_slot[edges] < 0]
+        if len(missing):
+            missing = np.unique(missing)
+            nodes = be[missing].reshape(-1)
+            self.ensure(np.concatenate([2 * nodes, 2 * nodes + 1]))
+
+            def rows(n, axis):
+                return self._rows[self._row_of[2 * n + axis]]
+
+            n_e = self.mesh.n_elements
+            new = np.zeros((len(missing), 2, n_e))
+            for corner in (0, 1):
+                a, m = be[missing, corner], be[missing, 2]
+                new[:, corner] = node_von_mises_gain(rows(a, 0) - rows(m, 0),
+                                                     rows(a, 1) - rows(m, 1), n_e)
+            self._edge_slot[missing] = np.arange(len(self._edge_gain),
+                                                 len(self._edge_gain) + len(missing))
+            self._edge_gain = np.concatenate([self._edge_gain, new]) if len(
+                self._edge_gain) else new
+        return self._edge_gain[self._edge_slot[edges]]
+
+    def ensure(self, dofs: np.ndarray) -> None:
+        """Make sure rows for ``dofs`` exist, computing the missing ones."""
+        dofs = np.unique(np.asarray(dofs, dtype=np.int64))
+        missing = dofs[self._row_of[dofs] < 0]
+        if len(missing) == 0:
+            return
+        new = self.compute(missing)
+        self._row_of[missing] = np.arange(len(self._rows), len(self._rows) + len(missing))
+        self._rows = np.vstack([self._rows, new]) if len(self._rows) else new
+        self._update_node_norms()
+
+    def rows(self, dofs: np.ndarray) -> np.ndarray:
+        """Stress rows for ``dofs`` (k,) -> (k, 3E), computing any that are missing."""
+        dofs = np.asarray(dofs, dtype=np.int64)
+        self.ensure(dofs)
+        return self._rows[self._row_of[dofs]]
+
+    def row_index(self, dofs: np.ndarray) -> np.ndarray:
+        """Positions of ``dofs`` in :attr:`table` (computing missing rows first)."""
+        dofs = np.asarray(dofs, dtype=np.int64)
+        self.ensure(dofs)
+        return self._row_of[dofs]
+
+    def _update_node_norms(self) -> None:
+        """Compute Q for every node whose two rows are known and Q is not yet."""
+        nodes = np.nonzero((self._q_of < 0) & (self._row_of[0::2] >= 0)
+                           & (self._row_of[1::2] >= 0))[0]
+        if len(nodes) == 0:
+            return
+        q = node_von_mises_gain(self._rows[self._row_of[2 * nodes]],
+                                self._rows[self._row_of[2 * nodes + 1]], self.mesh.n_elements)
+        self._q_of[nodes] = np.arange(len(self._qn), len(self._qn) + len(nodes))
+        self._qn = np.vstack([self._qn, q]) if len(self._qn) else q
+
+    def node_gain(self, nodes: np.ndarray) -> np.ndarray:
+        """Q[n, e] (k, E): max von Mises at element e per newton at node n, any direction."""
+        nodes = np.asarray(nodes, dtype=np.int64)
+        self.ensure(np.concatenate([2 * nodes, 2 * nodes + 1]))
+        return self._qn[self._q_of[nodes]]
+
+    @property
+    def table(self) -> np.ndarray:
+        """All known rows, (n_rows, 3E); index with :meth:`row_index`."""
+        return self._rows
+
+    # -- disk cache ---------------------------------------------------------------------
+    def save(self, path: pathlib.Path) -> None:
+        """Write the known rows atomically (temp file, fsync, rename)."""
+        path = pathlib.Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix='.tmp')
+        try:
+            with os.fdopen(fd, 'wb') as fh:
+                np.savez(fh, row_of=self._row_of, rows=self._rows, q_of=self._q_of, qn=self._qn,
+                         edge_gain=self._edge_gain, edge_slot=self._edge_slot,
+                         n_dof=np.int64(self.n_dof), width=np.int64(self.width))
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+    def load(self, path: pathlib.Path) -> bool:
+        """Read rows from ``path``; False (and nothing changed) if absent or not matching."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if int(data['n_dof']) != self.n_dof or int(data['width']) != self.width:
+                    return False
+                row_of, rows = data['row_of'], data['rows']
+                q_of, qn = data['q_of'], data['qn']
+                edge_gain, edge_slot = data['edge_gain'], data['edge_slot']
+        except (OSError, KeyError, ValueError):
+            return False
+        if rows.shape != (int(np.sum(row_of >= 0)), self.width) or not np.all(np.isfinite(rows)):
+            return False
+        if qn.shape != (int(np.sum(q_of >= 0)), self.mesh.n_elements):
+            return False
+        self._row_of, self._rows = row_of.astype(np.int64), rows
+        self._q_of, self._qn = q_of.astype(np.int64), qn
+        if edge_gain.shape != (int(np.sum(edge_slot >= 0)), 2, self.mesh.n_elements):
+            return False
+        self._edge_gain, self._edge_slot = edge_gain, edge_slot.astype(np.int64)
+        return True

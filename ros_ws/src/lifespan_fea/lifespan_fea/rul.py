@@ -1,0 +1,299 @@
+"""
+The RUL pipeline of the paper's Fig. RUL_cal: load history -> FEA stress history ->
+rainflow -> Basquin / Miner -> element RUL -> tool RUL (eta* = min_i (1 / D_i - 1)).
+
+:class:`ToolModel` holds everything that is computed once per tool and mesh (mesh, load
+mapper, unit-load response basis, cached on disk); :func:`estimate_rul` is the per-episode
+call. :func:`direct_stress_history` is the reference path (one solve per sample) that the
+fast path must agree with.
+"""
+
+from dataclasses import dataclass, field
+import math
+import pathlib
+from typing import Optional
+
+from lifespan_fea.damage import (all_damage, bound_from_extent, DamageConfig, max_damage,
+                                  rul_from_damage)
+from lifespan_fea.fea import (edge_shape, LoadMapper, LoadMapperConfig, Placement,
+                              PlaneStressModel, von_mises)
+from lifespan_fea.history import LoadHistory
+from lifespan_fea.mesh import Mesh, MeshConfig, mesh_tool
+from lifespan_fea.response import cache_key, ResponseBasis
+from lifespan_fea.tool import load_tool, Tool
+import numpy as np
+import scipy.sparse as sp
+
+
+@dataclass(frozen=True)
+class FeaConfig:
+    """Everything that decides an FEA result besides the tool and the loads."""
+
+    mesh: MeshConfig = field(default_factory=MeshConfig)
+    loads: LoadMapperConfig = field(default_factory=LoadMapperConfig)
+    damage: DamageConfig = field(default_factory=DamageConfig)
+
+
+@dataclass(frozen=True)
+class RulResult:
+    """
+    One episode's RUL estimate.
+
+    :param rul: tool RUL eta* (executions left); +inf when the history does no damage.
+    :param max_damage: Miner damage D of the weakest element for this history.
+    :param weakest_element: index of that element (-1 when nothing is damaged).
+    :param weakest_point: its centroid (x, y), tool frame, m (NaN-free: (0, 0) if none).
+    :param element_damage: damage of every element, only when asked for (else None).
+    :param n_rainflow: elements on which full rainflow ran.
+    :param out_of_plane_fraction: share of force magnitude normal to the plate (dropped).
+    """
+
+    rul: float
+    max_damage: float
+    weakest_element: int
+    weakest_point: tuple
+    element_damage: Optional[np.ndarray]
+    n_rainflow: int
+    out_of_plane_fraction: float
+
+
+class ToolModel:
+    """
+    A tool prepared for fast RUL estimates.
+
+    :param tool: the validated tool.
+    :param config: mesh, load-placement and damage options.
+    :param cache_dir: where unit-load responses are cached (None: no disk cache).
+    :param precompute: compute (or load) the outline responses now.
+    """
+
+    def __init__(self, tool: Tool, config: FeaConfig = FeaConfig(),
+                 cache_dir: Optional[pathlib.Path] = None, precompute: bool = True):
+        self.tool = tool
+        self.config = config
+        self.mesh: Mesh = mesh_tool(tool, config.mesh)
+        self.mapper = LoadMapper(self.mesh, tool.mount, config.loads)
+        self.basis = ResponseBasis(self.mesh, lambda: PlaneStressModel(self.mesh, tool.material))
+        self.cache_path = None
+        if cache_dir is not None:
+            key = cache_key(tool.content_hash, config.mesh.key())
+            self.cache_path = pathlib.Path(cache_dir) / ('%s-%s.npz' % (tool.name, key))
+        self.loaded_from_cache = False
+        if precompute:
+            self.prepare()
+
+    @classmethod
+    def from_id(cls, tool: str, config: FeaConfig = FeaConfig(),
+                cache_dir: Optional[pathlib.Path] = None) -> 'ToolModel':
+        """Build from a built-in id or a tool YAML path."""
+        return cls(load_tool(tool), config, cache_dir)
+
+    def prepare(self) -> None:
+        """Load the outline responses from the cache, or compute and cache them."""
+        if self.cache_path is not None and self.basis.load(self.cache_path):
+            self.loaded_from_cache = True
+            return
+        self.basis.precompute_outline()
+        if self.cache_path is not None:
+            self.basis.save(self.cache_path)
+
+    def _contacts(self, history: LoadHistory):
+        """Per-contact nodes (L, 6) and nodal weights (L, 6) (unused slots weigh 0)."""
+        return self.mapper.nodal_weights(history.point[:, :2])
+
+    def load_matrix(self, history: LoadHistory, nodes=None, w=None):
+        """Sparse (T, k) W and the k basis rows it uses: stresses = W @ table[rows]."""
+        if nodes is None:
+            nodes, w = self._contacts(history)
+        dofs = np.concatenate([2 * nodes, 2 * nodes + 1], axis=1)
+        coef = np.concatenate([history.force[:, 0:1] * w, history.force[:, 1:2] * w], axis=1)
+        used = coef != 0.0
+        rows = np.repeat(history.sample, 12).reshape(-1, 12)[used]
+        cols = self.basis.row_index(dofs[used])
+        uniq, local = np.unique(cols, return_inverse=True)
+        mat = sp.csr_matrix((coef[used], (rows, local.reshape(-1))),
+                            shape=(history.n_samples, len(uniq)))
+        return mat, uniq
+
+    def stresses_from(self, w: sp.csr_matrix, rows: np.ndarray, elements=None) -> np.ndarray:
+        """Stress components (3, T, E') = W @ table[rows], for all or the given elements."""
+        n_e = self.mesh.n_elements
+        el = np.arange(n_e) if elements is None else np.asarray(elements, dtype=np.int64)
+        if len(rows) == 0:
+            return np.zeros((3, w.shape[0], len(el)))
+        table = self.basis.table
+        if elements is None:
+            block = table[rows]
+        else:
+            block = table[np.ix_(rows, np.concatenate([el, n_e + el, 2 * n_e + el]))]
+        h = w @ block
+        m = len(el)
+        return np.stack([h[:, :m], h[:, m:2 * m], h[:, 2 * m:]])
+
+    def stress_history(self, history: LoadHistory, elements=None) -> np.ndarray:
+        """
+        Centroid stress components (3, T, E') of every sample, via the response basis.
+
+        :param elements: element indices to evaluate (default: all).
+        """
+        return self.stresses_from(*self.load_matrix(history), elements)
+
+    def von_mises_history(self, history: LoadHistory, elements=None) -> np.ndarray:
+        """Von Mises stress (T, E') of every (or the given) element per load sample, Pa."""
+        s = self.stress_history(history, elements)
+        return von_mises(s[0], s[1], s[2])
+
+    def damage_upper_bounds(self, history: LoadHistory, placed: Placement) -> np.ndarray:
+        """
+        Upper bounds on every element's damage without computing its stress history.
+
+        Von Mises stress is a norm, vm = |sigma|_M. With Q[n, e] the largest vm at element e
+        per newton at node n over all directions
+        (:func:`~lifespan_fea.response.node_von_mises_gain`), a contact with force F and
+        nodal weights N_n adds at most |F| sum_n |N_n| max_n Q[n, e] (triangle inequality).
+
+        - Maximum: over runs of samples that touch the same node sets, each set's largest
+          |F| sum |N| times its largest gain.
+        - Total variation: |vm(t+1) - vm(t)| <= |sigma(t+1) - sigma(t)|_M. When both samples
+          have one contact on the same or adjacent outline edges, the change is split into
+          the force change and the movement along the edge(s) (through their shared
+          corner), the latter bounded by the edge gains of
+          :meth:`~lifespan_fea.response.ResponseBasis.edge_gains`. Other steps use
+          vm(t) + vm(t+1).
+        """
+        n_t, n_e = history.n_samples, self.mesh.n_elements
+        nodes, w = placed.nodes, placed.weights
+        if len(nodes) == 0:
+            return np.zeros(n_e)
+        live = w != 0.0
+        keys, key_of = np.unique(np.sort(np.where(live, nodes, -1), axis=1), axis=0,
+                                 return_inverse=True)
+        key_of = key_of.reshape(-1)
+        touched = np.unique(nodes[live])
+        gain = self.basis.node_gain(touched)
+        pos = np.searchsorted(touched, np.where(keys >= 0, keys, touched[0]))
+        qmax = np.where((keys >= 0)[..., None], gain[pos], 0.0).max(axis=1)
+        fxy = history.force[:, :2]
+        fmag = np.hypot(fxy[:, 0], fxy[:, 1])
+        alpha = fmag * np.abs(w).sum(axis=1)
+
+        # Maximum over runs of samples with the same contacted node sets.
+        a = np.zeros((n_t, len(keys)))
+        np.add.at(a, (history.sample, key_of), alpha)
+        mask = a > 0
+        starts = np.concatenate([[0], np.nonzero(np.any(mask[1:] != mask[:-1], axis=1))[0] + 1])
+        hi = (sp.csr_matrix(np.maximum.reduceat(a, starts, axis=0)) @ qmax).max(axis=0)
+
+        # Total variation.
+        count = np.bincount(history.sample, minlength=n_t)
+        first = np.full(n_t, -1)
+        first[history.sample[::-1]] = np.arange(len(history.sample))[::-1]
+        single = (count == 1) & (placed.edge[np.maximum(first, 0)] >= 0)
+        c_t = np.maximum(first, 0)
+        edge_t = np.where(single, placed.edge[c_t], -1)
+        be = self.mesh.boundary_edges
+        e0, e1 = edge_t[:-1], edge_t[1:]
+        both = (e0 >= 0) & (e1 >= 0)
+        ca, cb = be[np.maximum(e0, 0), :2], be[np.maximum(e1, 0), :2]
+        shared = np.full(n_t - 1, -1)
+        for i in (0, 1):
+            for j in (0, 1):
+                hit = both & (ca[:, i] == cb[:, j]) & (shared < 0)
+                shared = np.where(hit, ca[:, i], shared)
+        path = both & ((e0 == e1) | (shared >= 0))
+        jump = ~path
+
+        qcoef = np.zeros(len(keys))
+        # Jump steps: vm(t) + vm(t+1), i.e. every contact of both samples at its maximum.
+        jumps_at = np.zeros(n_t)
+        jumps_at[:-1] += jump
+        jumps_at[1:] += jump
+        np.add.at(qcoef, key_of, alpha * jumps_at[history.sample])
+        # Path steps.
+        t0 = np.nonzero(path)[0]
+        c0, c1 = c_t[t0], c_t[t0 + 1]
+        s0, s1 = placed.s[c0], placed.s[c1]
+        f0 = fmag[c0]
+        df = np.hypot(*(fxy[c1] - fxy[c0]).T)
+        np.add.at(qcoef, key_of[c1], np.abs(edge_shape(s1)).sum(axis=1) * df)
+        gcoef = np.zeros((len(be), 2))
+        same = e0[t0] == e1[t0]
+        # Corner parameter of the shared node on each edge (0 at corner a, 1 at corner b).
+        sh = shared[t0]
+        corner0 = (be[e0[t0], 1] == sh).astype(float)
+        corner1 = (be[e1[t0], 1] == sh).astype(float)
+        # First leg on the earlier edge (to the new point, or to the shared corner) ...
+        end0 = np.where(same, s1, corner0)
+        np.add.at(gcoef, e0[t0],
+                  np.abs(edge_shape(end0)[:, :2] - edge_shape(s0)[:, :2]) * f0[:, None])
+        # ... and, for adjacent edges, the second leg from the corner on the later edge.
+        adj = ~same
+        np.add.at(gcoef, e1[t0][adj], np.abs(edge_shape(s1[adj])[:, :2]
+                                              - edge_shape(corner1[adj])[:, :2])
+                  * f0[adj, None])
+        used = np.nonzero(gcoef.any(axis=1))[0]
+        g = self.basis.edge_gains(used)
+        tv = qcoef @ qmax + np.einsum('kc,kce->e', gcoef[used], g)
+        return bound_from_extent(hi, hi, tv, self.tool.material, self.config.damage)
+
+
+def direct_stress_history(model: ToolModel, history: LoadHistory) -> np.ndarray:
+    """Reference path: assemble each sample's load vector and solve -> (3, T, E)."""
+    fea = model.basis.model
+    f = np.zeros((fea.n_dof, history.n_samples))
+    for t in range(history.n_samples):
+        sel = history.sample == t
+        if np.any(sel):
+            f[:, t] = fea.load_vector(model.mapper, history.point[sel, :2],
+                                      history.force[sel, :2])
+    u = fea.solve(f)
+    return fea.stresses(u).transpose(0, 2, 1)
+
+
+def fast_max_damage(model: ToolModel, history: LoadHistory, first_batch: int = 8):
+    """
+    Exact (D_max, element, n_rainflow) while computing few elements' stress histories.
+
+    Elements are ranked by :meth:`ToolModel.damage_upper_bounds`; the top ones are
+    evaluated exactly, then every element whose bound still exceeds the best damage.
+    """
+    material, cfg = model.tool.material, model.config.damage
+    placed = model.mapper.place(history.point[:, :2])
+    bounds = model.damage_upper_bounds(history, placed)
+    wmat, rows = model.load_matrix(history, placed.nodes, placed.weights)
+    order = np.argsort(-bounds, kind='stable')
+    order = order[bounds[order] > 0]
+    best, best_e, n_rf = 0.0, -1, 0
+    done = 0
+    batch = first_batch
+    while done < len(order):
+        cand = order[done:done + batch]
+        cand = cand[bounds[cand] > best]
+        if len(cand) == 0:
+            break
+        vm = von_mises(*model.stresses_from(wmat, rows, cand))
+        d, e, visited = max_damage(vm, material, cfg, best)
+        n_rf += visited
+        if e >= 0:
+            best, best_e = d, int(cand[e])
+        done += batch
+        # Everything whose bound still beats the best goes in the next (last) batch.
+        batch = int(np.sum(bounds[order[done:]] > best))
+    return best, best_e, n_rf
+
+
+def estimate_rul(model: ToolModel, history: LoadHistory, full_map: bool = False) -> RulResult:
+    """RUL of the tool under one episode's load history (exact; see :mod:`damage`)."""
+    material = model.tool.material
+    cfg = model.config.damage
+    if full_map:
+        dmg = all_damage(model.von_mises_history(history), material, cfg)
+        weakest = int(np.argmax(dmg)) if np.any(dmg > 0) else -1
+        d_max = float(dmg[weakest]) if weakest >= 0 else 0.0
+        n_rf = int(np.sum(dmg > 0))
+    else:
+        dmg = None
+        d_max, weakest, n_rf = fast_max_damage(model, history)
+    rul = float(rul_from_damage(np.array([d_max]))[0]) if d_max > 0 else math.inf
+    point = tuple(float(v) for v in model.mesh.centroids[weakest]) if weakest >= 0 else (0.0, 0.0)
+    return RulResult(rul, d_max, weakest, point, dmg, n_rf, history.planar_fraction_dropped())
