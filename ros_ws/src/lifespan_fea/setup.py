@@ -12,9 +12,11 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'README.md']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/tools', glob(package_name + '/data/tools/*.yaml')),
     ],
+    package_data={package_name: ['data/*.yaml', 'data/tools/*.yaml']},
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='Lifespan tools maintainers',
     maintainer_email='maintainers@lifespan-tools.invalid',
     description=(
@@ -24,6 +26,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'fea_node = lifespan_fea.fea_node:main',
+            'lifespan-fea = lifespan_fea.cli:main',
         ],
     },
 )

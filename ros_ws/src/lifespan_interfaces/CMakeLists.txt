@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/EstimateRul.srv"
   "srv/ResetEpisode.srv"
   "srv/StepEpisode.srv"
+  "srv/RecordExecution.srv"
   DEPENDENCIES geometry_msgs
 )
 

@@ -1,0 +1,130 @@
+"""
+``lifespan-fea``: the tool library and the RUL pipeline from the command line.
+
+  lifespan-fea list                      built-in tools
+  lifespan-fea show TOOL [-o PNG]        picture of the mesh and thickness
+  lifespan-fea estimate TOOL HISTORY     RUL and pictures for a .npz / .json load history
+  lifespan-fea bench [--scaling]         the per-episode cost benchmark
+
+TOOL is a built-in id or a tool YAML path; HISTORY formats are described in
+:mod:`lifespan_fea.history`.
+"""
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+
+from lifespan_fea import bench, plots
+from lifespan_fea.history import HistoryError, load_history
+from lifespan_fea.mesh import MeshConfig
+from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
+from lifespan_fea.service import default_cache_dir
+from lifespan_fea.tool import builtin_tool_ids, load_tool, ToolFileError
+import numpy as np
+
+
+def _model(args) -> ToolModel:
+    cfg = FeaConfig(mesh=MeshConfig(max_edge_m=args.mesh_size))
+    cache = None if args.no_cache else pathlib.Path(args.cache_dir or default_cache_dir())
+    return ToolModel(load_tool(args.tool), cfg, cache)
+
+
+def cmd_list(args) -> int:
+    for tool_id in builtin_tool_ids():
+        tool = load_tool(tool_id)
+        print('%-15s area %6.1f cm2, %d regions, %d cutouts, thickness %s mm'
+              % (tool_id, tool.solid.area * 1e4, len(tool.regions), len(tool.cutouts),
+                 sorted({round(r.thickness_m * 1e3, 2) for r in tool.regions})))
+    return 0
+
+
+def cmd_show(args) -> int:
+    tool = load_tool(args.tool)
+    from lifespan_fea.mesh import mesh_tool
+    mesh = mesh_tool(tool, MeshConfig(max_edge_m=args.mesh_size))
+    out = pathlib.Path(args.output or '%s_mesh.png' % tool.name)
+    plots.plot_mesh(tool, mesh, out)
+    print('%s: %d elements, %d nodes, %d clamped -> %s'
+          % (tool.name, mesh.n_elements, len(mesh.nodes), int(mesh.clamped.sum()), out))
+    return 0
+
+
+def cmd_estimate(args) -> int:
+    model = _model(args)
+    history = load_history(pathlib.Path(args.history))
+    result = estimate_rul(model, history, full_map=True)
+    out = pathlib.Path(args.output_dir)
+    loads = (history.point[:, :2], history.force[:, :2])
+    vm = model.von_mises_history(history)
+    peak = int(np.argmax(vm.max(axis=1)))
+    sel = history.sample == peak
+    pictures = [
+        plots.plot_stress(model.tool, model.mesh, vm[peak], out / 'stress.png',
+                          (history.point[sel, :2], history.force[sel, :2]),
+                          '%s: von Mises at sample %d (t = %.3g s)'
+                          % (model.tool.name, peak, history.time[peak])),
+        plots.plot_damage(model.tool, model.mesh, result.element_damage, out / 'damage.png',
+                          loads),
+        plots.plot_rul(model.tool, model.mesh, result.element_damage, out / 'rul.png', loads),
+    ]
+    summary = {
+        'tool': model.tool.name, 'elements': model.mesh.n_elements,
+        'samples': history.n_samples, 'contacts': int(len(history.sample)),
+        'rul': result.rul if math.isfinite(result.rul) else None,
+        'max_damage': result.max_damage,
+        'weakest_point_m': list(result.weakest_point),
+        'out_of_plane_force_fraction': result.out_of_plane_fraction,
+        'pictures': [str(p) for p in pictures],
+    }
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def cmd_bench(args) -> int:
+    return bench.main(['--tool', args.tool] + (['--scaling'] if args.scaling else []))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='lifespan-fea', description=__doc__.splitlines()[1])
+    sub = parser.add_subparsers(dest='command', required=True)
+    sub.add_parser('list', help='built-in tools').set_defaults(func=cmd_list)
+
+    def common(p):
+        p.add_argument('tool', help='built-in id or tool YAML path')
+        p.add_argument('--mesh-size', type=float, default=MeshConfig().max_edge_m,
+                       help='target element edge length, m (default %(default)s)')
+
+    show = sub.add_parser('show', help='picture of the mesh and thickness')
+    common(show)
+    show.add_argument('-o', '--output', help='PNG path (default TOOL_mesh.png)')
+    show.set_defaults(func=cmd_show)
+
+    est = sub.add_parser('estimate', help='RUL and pictures for a load history')
+    common(est)
+    est.add_argument('history', help='.npz or .json load history')
+    est.add_argument('-o', '--output-dir', default='.', help='folder for the PNGs')
+    est.add_argument('--cache-dir', help='unit-response cache (default ~/.cache/lifespan_fea)')
+    est.add_argument('--no-cache', action='store_true', help='do not read or write the cache')
+    est.set_defaults(func=cmd_estimate)
+
+    b = sub.add_parser('bench', help='per-episode RUL cost: naive vs library vs ours')
+    b.add_argument('--tool', default='tool1')
+    b.add_argument('--scaling', action='store_true', help='also about 8k and 32k elements')
+    b.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``lifespan-fea`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ToolFileError, HistoryError, ValueError, OSError) as exc:
+        print('lifespan-fea: error: %s' % exc, file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

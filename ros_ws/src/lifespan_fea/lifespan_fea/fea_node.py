@@ -1,0 +1,188 @@
+"""
+fea_node: the ``estimate_rul`` service (and ``~/record_execution`` for the damage ledger).
+
+A thin adapter: messages become a :class:`~lifespan_fea.history.LoadHistory`, the
+:class:`~lifespan_fea.service.RulService` answers, and the answer becomes a message with
+every float converted explicitly (a wrong Python type aborts the process with these
+wheels). After each answer the damage map is published as a MarkerArray.
+"""
+
+import dataclasses
+import threading
+from typing import Sequence
+
+from geometry_msgs.msg import Point
+from lifespan_fea.history import HistoryError, LoadHistory
+from lifespan_fea.service import FeaServiceConfig, RulService
+from lifespan_interfaces.srv import EstimateRul, RecordExecution
+import numpy as np
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+_DESCRIPTIONS = {
+    'tool': 'default tool: built-in id (tool1..tool4, tool1_notched, ...) or a tool YAML path',
+    'mesh_size_m': 'target element edge length (m)',
+    'cache_dir': "unit-response cache folder ('' = $LIFESPAN_CACHE_DIR or ~/.cache)",
+    'rul_cap': 'finite RUL reported when a history does no damage (executions)',
+    'contact_tolerance_m': 'how far off the tool outline a contact point may lie (m)',
+    'goodman': 'Goodman mean-stress correction (off, as in the paper)',
+    'endurance_limit_pa': 'stress range below which cycles do no damage (Pa, 0 = none)',
+    'ledger_path': "damage ledger file for ~/record_execution ('' = disabled)",
+    'precompute_builtin': 'prepare every built-in tool at start-up',
+    'max_cached_tools': 'prepared tool models kept in memory',
+}
+
+
+def history_from_msgs(samples: Sequence) -> LoadHistory:
+    """``LoadSample[]`` -> validated :class:`LoadHistory` (raises HistoryError)."""
+    time = np.fromiter((s.time for s in samples), dtype=float, count=len(samples))
+    rows = [(i, ld.point, ld.force) for i, s in enumerate(samples) for ld in s.loads]
+    sample = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
+    point = np.array([(r[1].x, r[1].y, r[1].z) for r in rows], dtype=float).reshape(-1, 3)
+    force = np.array([(r[2].x, r[2].y, r[2].z) for r in rows], dtype=float).reshape(-1, 3)
+    return LoadHistory.from_arrays(time, sample, point, force)
+
+
+def damage_color(value: float, top: float) -> ColorRGBA:
+    """Green (no damage) to red (the largest damage of the map)."""
+    x = float(np.clip(value / top, 0.0, 1.0)) if top > 0 else 0.0
+    return ColorRGBA(r=float(x), g=float(1.0 - x), b=0.0, a=1.0)
+
+
+class FeaNode(Node):
+    """ROS adapter of :class:`RulService`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('fea_node', **kwargs)
+        defaults = FeaServiceConfig()
+        for f in dataclasses.fields(FeaServiceConfig):
+            if f.name == 'ranges':
+                continue
+            self.declare_parameter(f.name, getattr(defaults, f.name),
+                                   self._descriptor(f.name, defaults))
+        self.declare_parameter('frame_id', 'tool', ParameterDescriptor(
+            description='frame of the published damage markers (the tool frame)'))
+        self.declare_parameter('full_damage_map', True, ParameterDescriptor(
+            description='fill element_damage and publish markers (rainflow on every '
+                        'element: ~0.1 s instead of ~5 ms per request)'))
+        config = FeaServiceConfig(**{
+            f.name: self.get_parameter(f.name).value
+            for f in dataclasses.fields(FeaServiceConfig) if f.name != 'ranges'})
+        self.service = RulService(config)
+        self.add_on_set_parameters_callback(self._refuse_changes)
+        self.markers = self.create_publisher(MarkerArray, '~/damage_markers', 1)
+        self.create_service(EstimateRul, 'estimate_rul', self._on_estimate)
+        self.create_service(RecordExecution, '~/record_execution', self._on_record)
+        self._stop = threading.Event()
+        self._warm = None
+        if config.precompute_builtin:
+            self._warm = threading.Thread(target=self._precompute, daemon=True)
+            self._warm.start()
+        self.get_logger().info('estimate_rul ready (default tool %s, mesh %.4g m, cache %s)'
+                               % (config.tool, config.mesh_size_m, config.cache_path()))
+
+    def _descriptor(self, name: str, defaults: FeaServiceConfig) -> ParameterDescriptor:
+        desc = ParameterDescriptor(description=_DESCRIPTIONS.get(name, ''), read_only=True)
+        if name in defaults.ranges:
+            lo, hi = defaults.ranges[name]
+            if isinstance(getattr(defaults, name), int):
+                desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+            else:
+                desc.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                                to_value=float(hi))]
+        return desc
+
+    def _refuse_changes(self, params) -> SetParametersResult:
+        return SetParametersResult(successful=False,
+                                   reason='fea_node parameters are read-only; restart it')
+
+    def _precompute(self) -> None:
+        try:
+            done = self.service.precompute_builtin(self._stop)
+            self.get_logger().info('prepared built-in tools: %s' % ', '.join(done))
+        except Exception as exc:  # noqa: B902 - a warm-up failure must not kill the node
+            self.get_logger().error('precomputing built-in tools failed: %s' % exc)
+
+    def _on_estimate(self, request, response):
+        try:
+            history = history_from_msgs(request.history)
+        except HistoryError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        full = bool(self.get_parameter('full_damage_map').value)
+        reply = self.service.estimate(request.tool, history, full_map=full)
+        response.success = bool(reply.success)
+        response.message = str(reply.message)
+        if reply.success:
+            response.rul = float(reply.rul)
+            response.max_damage = float(reply.max_damage)
+            response.weakest_point = Point(x=float(reply.weakest_point[0]),
+                                           y=float(reply.weakest_point[1]), z=0.0)
+            response.element_damage = [float(d) for d in reply.element_damage]
+            if reply.element_damage and reply.model is not None:
+                self._publish_markers(reply.model, np.asarray(reply.element_damage))
+        return response
+
+    def _on_record(self, request, response):
+        try:
+            history = history_from_msgs(request.history)
+        except HistoryError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        reply = self.service.record(request.tool, history)
+        response.success = bool(reply.success)
+        response.message = str(reply.message)
+        response.executions = int(reply.executions)
+        response.episode_rul = float(reply.episode_rul)
+        response.accumulated_damage = float(reply.accumulated_damage)
+        response.executions_left = float(reply.executions_left)
+        response.broken = bool(reply.broken)
+        response.weakest_point = Point(x=float(reply.weakest_point[0]),
+                                       y=float(reply.weakest_point[1]), z=0.0)
+        return response
+
+    def _publish_markers(self, model, damage: np.ndarray) -> None:
+        mesh = model.mesh
+        marker = Marker()
+        marker.header.frame_id = str(self.get_parameter('frame_id').value)
+        marker.header.stamp = self.get_clock().now().to_msg()
+        marker.ns = 'damage'
+        marker.type = Marker.TRIANGLE_LIST
+        marker.action = Marker.ADD
+        marker.pose.orientation.w = 1.0
+        marker.scale.x = marker.scale.y = marker.scale.z = 1.0
+        top = float(damage.max())
+        tri = mesh.nodes[mesh.elements[:, :3]]
+        marker.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in tri.reshape(-1, 2)]
+        colors = [damage_color(float(d), top) for d in damage]
+        marker.colors = [c for c in colors for _ in range(3)]
+        self.markers.publish(MarkerArray(markers=[marker]))
+
+    def destroy_node(self):
+        """Stop the warm-up thread, then destroy the node."""
+        self._stop.set()
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Run fea_node until shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = FeaNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,167 @@
+"""
+Cumulative damage of one physical tool over repeated executions, in a ledger file.
+
+The hardware trial runner executes a task again and again with the same tool until it
+breaks. Each execution's per-element Miner damage adds up (Miner's rule is linear), so the
+ledger keeps the accumulated damage map and predicts the executions left at the mean
+damage per execution so far:
+
+    left = min_i (1 - D_acc,i) / mean_i,   the weakest element being the argmin.
+
+The file is JSON, written atomically (temp file, fsync, rename), so a crash mid-write
+leaves the previous state intact. It records the tool's content hash and the mesh, and
+refuses to mix in executions of a different tool or mesh.
+"""
+
+from dataclasses import dataclass
+import json
+import math
+import os
+import pathlib
+import tempfile
+import time
+from typing import Optional
+
+from lifespan_fea.history import LoadHistory
+from lifespan_fea.rul import estimate_rul, ToolModel
+import numpy as np
+
+LEDGER_VERSION = 1
+
+
+class LedgerError(ValueError):
+    """A ledger that does not belong to this tool and mesh, or cannot be read."""
+
+
+@dataclass(frozen=True)
+class LedgerState:
+    """
+    What the ledger knows after an execution.
+
+    :param executions: executions recorded (this one included).
+    :param episode_rul: RUL under the last execution alone.
+    :param accumulated_damage: accumulated damage of the weakest element (the one that
+        fails first at the mean rate).
+    :param max_accumulated_damage: largest accumulated damage of any element.
+    :param executions_left: predicted executions left (inf if nothing was damaged).
+    :param weakest_element: index of the weakest element (-1 if none).
+    :param weakest_point: its centroid (x, y), tool frame, m.
+    :param broken: True once some element's accumulated damage reaches 1.
+    """
+
+    executions: int
+    episode_rul: float
+    accumulated_damage: float
+    max_accumulated_damage: float
+    executions_left: float
+    weakest_element: int
+    weakest_point: tuple
+    broken: bool
+
+
+def _atomic_write(path: pathlib.Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix='.tmp')
+    try:
+        with os.fdopen(fd, 'w') as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+class DamageLedger:
+    """
+    Accumulated damage of one physical tool, persisted at ``path``.
+
+    :param path: the ledger file (created on the first record).
+    :param model: the prepared tool model that evaluates each execution.
+    """
+
+    def __init__(self, path: pathlib.Path, model: ToolModel):
+        self.path = pathlib.Path(path)
+        self.model = model
+        n_e = model.mesh.n_elements
+        self.executions = 0
+        self.accumulated = np.zeros(n_e)
+        self.log: list = []
+        if self.path.exists():
+            self._load()
+        elif len(self.accumulated) == 0:
+            raise LedgerError('the tool mesh has no elements')
+
+    def _identity(self) -> dict:
+        return {'tool': self.model.tool.name, 'tool_hash': self.model.tool.content_hash,
+                'mesh': self.model.config.mesh.key(),
+                'n_elements': self.model.mesh.n_elements}
+
+    def _load(self) -> None:
+        try:
+            doc = json.loads(self.path.read_text())
+        except (OSError, ValueError) as exc:
+            raise LedgerError('%s: cannot read the ledger: %s' % (self.path, exc)) from exc
+        ident = self._identity()
+        for key, value in ident.items():
+            if doc.get(key) != value:
+                raise LedgerError('%s: ledger belongs to %s=%r, not %r'
+                                  % (self.path, key, doc.get(key), value))
+        acc = np.asarray(doc['accumulated_damage'], dtype=float)
+        if acc.shape != self.accumulated.shape or not np.all(np.isfinite(acc)):
+            raise LedgerError('%s: accumulated damage is malformed' % self.path)
+        self.accumulated = acc
+        self.executions = int(doc['executions'])
+        self.log = list(doc.get('log', []))
+
+    def record(self, history: LoadHistory, note: Optional[str] = None) -> LedgerState:
+        """Add one execution's damage and persist the ledger atomically."""
+        result = estimate_rul(self.model, history, full_map=True)
+        damage = result.element_damage
+        if damage is None or not np.all(np.isfinite(damage)):
+            raise LedgerError('the execution produced a non-finite damage map')
+        accumulated = self.accumulated + damage
+        executions = self.executions + 1
+        state = self._state(accumulated, executions, result.rul)
+        entry = {'execution': executions, 'wall_time': time.time(),
+                 'episode_rul': _finite_or_none(result.rul),
+                 'episode_max_damage': result.max_damage,
+                 'executions_left': _finite_or_none(state.executions_left)}
+        if note:
+            entry['note'] = note
+        doc = dict(self._identity(), version=LEDGER_VERSION, executions=executions,
+                   accumulated_damage=accumulated.tolist(), log=self.log + [entry])
+        _atomic_write(self.path, json.dumps(doc))
+        self.accumulated, self.executions, self.log = accumulated, executions, doc['log']
+        return state
+
+    def state(self) -> LedgerState:
+        """The ledger's current prediction (no new execution)."""
+        return self._state(self.accumulated, self.executions, math.nan)
+
+    def _state(self, accumulated: np.ndarray, executions: int, episode_rul: float):
+        mean = accumulated / max(executions, 1)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            left = np.where(mean > 0, (1.0 - accumulated) / np.where(mean > 0, mean, 1.0),
+                            math.inf)
+        left = np.maximum(left, 0.0)
+        weakest = int(np.argmin(left)) if np.any(mean > 0) else -1
+        point = tuple(float(v) for v in self.model.mesh.centroids[weakest]) \
+            if weakest >= 0 else (0.0, 0.0)
+        return LedgerState(
+            executions=executions, episode_rul=float(episode_rul),
+            accumulated_damage=float(accumulated[weakest]) if weakest >= 0 else 0.0,
+            max_accumulated_damage=float(accumulated.max()) if len(accumulated) else 0.0,
+            executions_left=float(left[weakest]) if weakest >= 0 else math.inf,
+            weakest_element=weakest, weakest_point=point,
+            broken=bool(np.any(accumulated >= 1.0)))
+
+
+def _finite_or_none(x: float):
+    return float(x) if math.isfinite(x) else None

@@ -1,0 +1,121 @@
+"""The precomputed fast path against the direct solve, and the exact pruned minimum."""
+
+import math
+
+from lifespan_fea.bench import sliding_history
+from lifespan_fea.damage import all_damage
+from lifespan_fea.history import HistoryError, LoadHistory
+from lifespan_fea.rul import direct_stress_history, estimate_rul, ToolModel
+from lifespan_fea.tool import parse_tool
+import numpy as np
+import pytest
+
+
+def _random_history(model, rng, n_samples=60, max_contacts=3, interior=True):
+    """Random contacts on the outline (and, optionally, inside the plate)."""
+    be = model.mesh.boundary_edges
+    nodes = model.mesh.nodes
+    time, sample, point, force = np.sort(rng.uniform(0, 3, n_samples)), [], [], []
+    for t in range(n_samples):
+        for _ in range(int(rng.integers(0, max_contacts + 1))):
+            if interior and rng.random() < 0.2:
+                xy = model.mesh.centroids[int(rng.integers(model.mesh.n_elements))]
+            else:
+                e = be[int(rng.integers(len(be)))]
+                s = rng.random()
+                xy = nodes[e[0]] * (1 - s) + nodes[e[1]] * s
+            sample.append(t)
+            point.append([xy[0], xy[1], 0.0])
+            force.append([*rng.normal(scale=15.0, size=2), 0.0])
+    return LoadHistory.from_arrays(time, np.array(sample, dtype=np.int64),
+                                   np.array(point).reshape(-1, 3),
+                                   np.array(force).reshape(-1, 3))
+
+
+def test_fast_stress_history_equals_direct_solve(tool1_model, rng):
+    for _ in range(3):
+        history = _random_history(tool1_model, rng)
+        fast = tool1_model.stress_history(history)
+        direct = direct_stress_history(tool1_model, history)
+        assert np.max(np.abs(fast - direct)) <= 1e-9 * np.max(np.abs(direct))
+
+
+def test_sliding_episode_equals_direct_solve(tool1_model):
+    history = sliding_history()
+    fast = tool1_model.stress_history(history)
+    direct = direct_stress_history(tool1_model, history)
+    assert np.max(np.abs(fast - direct)) <= 1e-9 * np.max(np.abs(direct))
+
+
+@pytest.mark.parametrize('contacts', [1, 3])
+def test_pruned_rul_is_exact(tool1_model, rng, contacts):
+    for _ in range(5):
+        history = _random_history(tool1_model, rng, n_samples=80, max_contacts=contacts,
+                                  interior=contacts > 1)
+        full = all_damage(tool1_model.von_mises_history(history), tool1_model.tool.material)
+        result = estimate_rul(tool1_model, history)
+        assert result.max_damage == full.max()
+        assert result.weakest_element == int(np.argmax(full))
+        assert result.rul == pytest.approx(1.0 / full.max() - 1.0, rel=1e-12)
+        assert result.n_rainflow < tool1_model.mesh.n_elements
+
+
+def test_pruning_skips_most_elements_on_a_sliding_push(tool1_model):
+    result = estimate_rul(tool1_model, sliding_history())
+    assert result.n_rainflow <= 0.05 * tool1_model.mesh.n_elements
+    full = estimate_rul(tool1_model, sliding_history(), full_map=True)
+    assert result.max_damage == full.max_damage and result.rul == full.rul
+
+
+def test_no_load_means_no_damage(tool1_model):
+    history = LoadHistory.from_arrays([0.0, 0.5, 1.0], np.zeros(0, dtype=np.int64),
+                                      np.zeros((0, 3)), np.zeros((0, 3)))
+    result = estimate_rul(tool1_model, history, full_map=True)
+    assert result.max_damage == 0.0 and math.isinf(result.rul) and result.rul > 0
+    assert not np.isnan(result.element_damage).any() and result.element_damage.max() == 0.0
+
+
+def test_loads_on_the_clamped_part_do_nothing(tool1_model):
+    history = LoadHistory.from_arrays([0.0, 1.0], [1, 1], [[0.0, 0.0, 0.0], [0.02, 0.0, 0.0]],
+                                      [[5.0, 5.0, 0.0], [-20.0, 0.0, 0.0]])
+    assert estimate_rul(tool1_model, history).max_damage == 0.0
+
+
+def test_points_off_the_tool_are_rejected(tool1_model):
+    history = LoadHistory.from_arrays([0.0, 1.0], [1], [[0.0, 0.30, 0.0]], [[1.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match='off the tool'):
+        estimate_rul(tool1_model, history)
+
+
+@pytest.mark.parametrize('kwargs,message', [
+    (dict(time=[0.0], sample=[], point=np.zeros((0, 3)), force=np.zeros((0, 3))), '1 sample'),
+    (dict(time=[], sample=[], point=np.zeros((0, 3)), force=np.zeros((0, 3))), '0 sample'),
+    (dict(time=[0.0, 1.0, 0.5], sample=[], point=np.zeros((0, 3)), force=np.zeros((0, 3))),
+     'backwards'),
+    (dict(time=[0.0, math.nan], sample=[], point=np.zeros((0, 3)), force=np.zeros((0, 3))),
+     'NaN'),
+    (dict(time=[0.0, 1.0], sample=[1], point=[[0.0, 0.17, math.inf]], force=[[1, 0, 0]]),
+     'point'),
+    (dict(time=[0.0, 1.0], sample=[1], point=[[0.0, 0.17, 0.0]], force=[[math.nan, 0, 0]]),
+     'force'),
+    (dict(time=[0.0, 1.0], sample=[2], point=[[0.0, 0.17, 0.0]], force=[[1, 0, 0]]),
+     'sample indices'),
+])
+def test_bad_histories_are_rejected(kwargs, message):
+    with pytest.raises(HistoryError, match=message):
+        LoadHistory.from_arrays(**kwargs)
+
+
+def test_cache_round_trip_and_key(tmp_path, rng):
+    text = (pytest.importorskip('lifespan_fea.tool').TOOLS_DIR / 'tool4.yaml').read_text()
+    first = ToolModel(parse_tool(text, 'a'), cache_dir=tmp_path)
+    assert not first.loaded_from_cache and first.cache_path.exists()
+    again = ToolModel(parse_tool(text, 'b'), cache_dir=tmp_path)
+    assert again.loaded_from_cache
+    history = _random_history(first, rng, interior=False)
+    assert estimate_rul(first, history).rul == estimate_rul(again, history).rul
+    edited = ToolModel(parse_tool(text.replace('0.005', '0.0051', 1), 'c'), cache_dir=tmp_path)
+    assert not edited.loaded_from_cache and edited.cache_path != first.cache_path
+    # A corrupt cache file is not trusted: it is recomputed.
+    first.cache_path.write_bytes(b'not an npz')
+    assert not ToolModel(parse_tool(text, 'd'), cache_dir=tmp_path).loaded_from_cache
