@@ -16,7 +16,7 @@ import time
 from typing import Callable, List
 
 from lifespan_fea.damage import cycle_damage
-from lifespan_fea.fea import PlaneStressModel, von_mises
+from lifespan_fea.fea import von_mises
 from lifespan_fea.history import LoadHistory
 from lifespan_fea.mesh import MeshConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
@@ -52,7 +52,7 @@ def _rul(damage: np.ndarray) -> float:
 
 
 def naive(model: ToolModel, history: LoadHistory, n_solve: int) -> float:
-    """(a): spsolve per sample (on the first n_solve samples), rainflow per element."""
+    """Run (a): spsolve per sample (on the first n_solve samples), rainflow per element."""
     fea = model.basis.model
     kff = fea.K[fea.free][:, fea.free].tocsc()
     stresses = np.zeros((3, history.n_samples, model.mesh.n_elements))
@@ -69,7 +69,7 @@ def naive(model: ToolModel, history: LoadHistory, n_solve: int) -> float:
 
 
 def library(model: ToolModel, history: LoadHistory) -> float:
-    """(b): one splu factorisation, batched solve, rainflow per element."""
+    """Run (b): one splu factorisation, batched solve, rainflow per element."""
     fea = model.basis.model
     lu = spla.splu(fea.K[fea.free][:, fea.free].tocsc())
     f = np.zeros((fea.n_dof, history.n_samples))

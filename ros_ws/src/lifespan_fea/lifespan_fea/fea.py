@@ -281,7 +281,7 @@ class PlaneStressModel:
         return u
 
     def stresses(self, u: np.ndarray) -> np.ndarray:
-        """Centroid stresses (3, E) [or (3, E, k)] from displacements."""
+        """Compute centroid stresses, (3, E) or (3, E, k), from displacements."""
         s = self.S @ u
         return s.reshape((3, self.mesh.n_elements) + s.shape[1:])
 

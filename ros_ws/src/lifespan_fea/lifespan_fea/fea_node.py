@@ -164,8 +164,10 @@ class FeaNode(Node):
         self.markers.publish(MarkerArray(markers=[marker]))
 
     def destroy_node(self):
-        """Stop the warm-up thread, then destroy the node."""
+        """Stop the warm-up thread (it finishes the tool in hand), then destroy the node."""
         self._stop.set()
+        if self._warm is not None:
+            self._warm.join(timeout=60.0)
         return super().destroy_node()
 
 

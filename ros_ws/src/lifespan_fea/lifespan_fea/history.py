@@ -27,6 +27,9 @@ from typing import Any, Iterable, Sequence, Tuple
 import numpy as np
 
 
+Contact = Tuple[Sequence[float], Sequence[float]]
+
+
 class HistoryError(ValueError):
     """A load history that cannot be evaluated, with the reason."""
 
@@ -42,7 +45,7 @@ class LoadHistory:
 
     @property
     def n_samples(self) -> int:
-        """Number of load samples T."""
+        """Return the number of load samples T."""
         return int(len(self.time))
 
     @classmethod
@@ -73,9 +76,7 @@ class LoadHistory:
         return cls(t, s.astype(np.int64), p, f)
 
     @classmethod
-    def from_samples(cls, samples: Iterable[Tuple[float, Sequence[Tuple[Sequence[float],
-                                                                          Sequence[float]]]]]
-                     ) -> 'LoadHistory':
+    def from_samples(cls, samples: Iterable[Tuple[float, Sequence[Contact]]]) -> 'LoadHistory':
         """Build from ``[(time, [(point, force), ...]), ...]``."""
         time, sample, point, force = [], [], [], []
         for i, (t, loads) in enumerate(samples):

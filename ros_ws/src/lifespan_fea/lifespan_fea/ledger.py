@@ -142,7 +142,7 @@ class DamageLedger:
         return state
 
     def state(self) -> LedgerState:
-        """The ledger's current prediction (no new execution)."""
+        """Return the ledger's current prediction (no new execution)."""
         return self._state(self.accumulated, self.executions, math.nan)
 
     def _state(self, accumulated: np.ndarray, executions: int, episode_rul: float):

@@ -64,17 +64,17 @@ class Mesh:
 
     @property
     def n_elements(self) -> int:
-        """Number of elements."""
+        """Return the number of elements."""
         return int(self.elements.shape[0])
 
     @property
     def centroids(self) -> np.ndarray:
-        """(E, 2) element centroids."""
+        """Return the (E, 2) element centroids."""
         return self.nodes[self.elements[:, :3]].mean(axis=1)
 
     @property
     def areas(self) -> np.ndarray:
-        """(E,) element areas."""
+        """Return the (E,) element areas."""
         p = self.nodes[self.elements[:, :3]]
         d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
         return 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
@@ -156,7 +156,8 @@ def mesh_tool(tool: Tool, config: MeshConfig = MeshConfig()) -> Mesh:
         within = shapely.contains_xy(Polygon(region.polygon).buffer(1e-12), cent[:, 0], cent[:, 1])
         thickness = np.where(within, np.maximum(thickness, region.thickness_m), thickness)
     if np.any(thickness <= 0):
-        raise ValueError('%s: %d elements lie in no region' % (tool.source, int(np.sum(thickness <= 0))))
+        raise ValueError('%s: %d elements lie in no region'
+                         % (tool.source, int(np.sum(thickness <= 0))))
 
     mount = Polygon(tool.mount).buffer(1e-9)
     clamped = shapely.contains_xy(mount, nodes[:, 0], nodes[:, 1])

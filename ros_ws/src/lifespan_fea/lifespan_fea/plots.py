@@ -1,7 +1,9 @@
 """
-PNG pictures over the tool outline, like the paper's figures: the mesh and thickness, von
-Mises stress for one load sample, per-element damage, and RUL on a log colour scale, each
-with a colour bar, the weakest point marked and the loads drawn as arrows.
+PNG heat-maps over the tool outline, like the paper's figures.
+
+The mesh and thickness, von Mises stress for one load sample, per-element damage, and RUL
+on a log colour scale, each with a colour bar, the weakest point marked and the loads drawn
+as arrows.
 """
 
 import pathlib
@@ -13,8 +15,8 @@ matplotlib.use('Agg')
 
 from lifespan_fea.mesh import Mesh  # noqa: E402, I100 - after selecting the backend
 from lifespan_fea.tool import Tool  # noqa: E402
-import matplotlib.colors as mcolors  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
+import matplotlib.colors as mcolors  # noqa: E402, I100
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -44,7 +46,8 @@ def _finish(ax, fig, tool: Tool, title: str, path: pathlib.Path,
         pts, forces = loads
         if len(pts):
             scale = 20.0 / max(float(np.linalg.norm(forces, axis=1).max()), 1e-12)
-            ax.quiver(pts[:, 0] * 1e3 - forces[:, 0] * scale, pts[:, 1] * 1e3 - forces[:, 1] * scale,
+            ax.quiver(pts[:, 0] * 1e3 - forces[:, 0] * scale,
+                      pts[:, 1] * 1e3 - forces[:, 1] * scale,
                       forces[:, 0] * scale, forces[:, 1] * scale, angles='xy',
                       scale_units='xy', scale=1, color='tab:green', width=0.004,
                       label='load (N, to scale)')
@@ -65,7 +68,7 @@ def _finish(ax, fig, tool: Tool, title: str, path: pathlib.Path,
 
 
 def plot_mesh(tool: Tool, mesh: Mesh, path: pathlib.Path) -> pathlib.Path:
-    """The mesh coloured by thickness, clamped nodes marked."""
+    """Draw the mesh coloured by thickness, clamped nodes marked."""
     fig, ax = plt.subplots(figsize=(6, 6))
     polys = mesh.nodes[mesh.elements[:, :3]] * 1e3
     coll = PolyCollection(polys, array=mesh.thickness * 1e3, cmap='Greys', edgecolors='0.4',
@@ -80,7 +83,7 @@ def plot_mesh(tool: Tool, mesh: Mesh, path: pathlib.Path) -> pathlib.Path:
 
 def plot_stress(tool: Tool, mesh: Mesh, vm: np.ndarray, path: pathlib.Path,
                 loads=None, title: str = '') -> pathlib.Path:
-    """Von Mises stress (E,) of one load sample, MPa."""
+    """Draw the von Mises stress (E,) of one load sample, MPa."""
     fig, ax = plt.subplots(figsize=(6, 6))
     _field(ax, mesh, vm / 1e6, mcolors.Normalize(0, max(float(vm.max()) / 1e6, 1e-9)), 'jet',
            'von Mises stress (MPa)', fig)
@@ -91,7 +94,7 @@ def plot_stress(tool: Tool, mesh: Mesh, vm: np.ndarray, path: pathlib.Path,
 
 def plot_damage(tool: Tool, mesh: Mesh, damage: np.ndarray, path: pathlib.Path,
                 loads=None, title: str = '') -> pathlib.Path:
-    """Per-element Miner damage of a history (linear colour scale)."""
+    """Draw the per-element Miner damage of a history (linear colour scale)."""
     fig, ax = plt.subplots(figsize=(6, 6))
     top = max(float(damage.max()), 1e-300)
     _field(ax, mesh, damage, mcolors.Normalize(0, top), 'inferno_r', 'Miner damage D', fig)
@@ -102,7 +105,7 @@ def plot_damage(tool: Tool, mesh: Mesh, damage: np.ndarray, path: pathlib.Path,
 
 def plot_rul(tool: Tool, mesh: Mesh, damage: np.ndarray, path: pathlib.Path,
              loads=None, title: str = '', cap: float = 1e12) -> pathlib.Path:
-    """Element RUL 1/D - 1 on a log colour scale (capped where D is tiny or zero)."""
+    """Draw the element RUL 1/D - 1 on a log colour scale (capped where D is tiny or 0)."""
     with np.errstate(divide='ignore'):
         rul = np.where(damage > 0, 1.0 / np.where(damage > 0, damage, 1.0) - 1.0, cap)
     rul = np.clip(rul, 1.0, cap)

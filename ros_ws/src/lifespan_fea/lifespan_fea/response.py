@@ -48,7 +48,7 @@ def node_von_mises_gain(rx: np.ndarray, ry: np.ndarray, n_elem: int) -> np.ndarr
 
 
 def cache_key(content_hash: str, mesh_key: str) -> str:
-    """Key of one (tool content, mesh parameters) pair."""
+    """Return the cache key of one (tool content, mesh parameters) pair."""
     return hashlib.sha256(
         ('%s|%s|%s' % (CACHE_VERSION, content_hash, mesh_key)).encode()).hexdigest()[:32]
 
@@ -78,24 +78,24 @@ class ResponseBasis:
 
     @property
     def model(self) -> PlaneStressModel:
-        """The factorised model (built on first use)."""
+        """Return the factorised plane-stress model, building it on first use."""
         if self._model is None:
             self._model = self._factory()
         return self._model
 
     @property
     def n_rows(self) -> int:
-        """Number of dofs whose response is known."""
+        """Return the number of dofs whose response is known."""
         return int(np.sum(self._row_of >= 0))
 
     def outline_dofs(self) -> np.ndarray:
-        """Dofs of every node on the outline that is not clamped."""
+        """Return the dofs of every node on the outline that is not clamped."""
         nodes = np.unique(self.mesh.boundary_edges)
         nodes = nodes[~self.mesh.clamped[nodes]]
         return np.sort(np.concatenate([2 * nodes, 2 * nodes + 1]))
 
     def compute(self, dofs: np.ndarray) -> np.ndarray:
-        """Stress rows for unit forces on ``dofs`` (k,), by batched solves -> (k, 3E)."""
+        """Compute stress rows for unit forces on ``dofs`` (k,) by batched solves: (k, 3E)."""
         model = self.model
         out = np.zeros((len(dofs), self.width))
         for start in range(0, len(dofs), _BATCH):
@@ -157,13 +157,13 @@ class ResponseBasis:
         self._update_node_norms()
 
     def rows(self, dofs: np.ndarray) -> np.ndarray:
-        """Stress rows for ``dofs`` (k,) -> (k, 3E), computing any that are missing."""
+        """Return stress rows for ``dofs`` (k,): (k, 3E), computing any that are missing."""
         dofs = np.asarray(dofs, dtype=np.int64)
         self.ensure(dofs)
         return self._rows[self._row_of[dofs]]
 
     def row_index(self, dofs: np.ndarray) -> np.ndarray:
-        """Positions of ``dofs`` in :attr:`table` (computing missing rows first)."""
+        """Return the positions of ``dofs`` in :attr:`table` (computing missing rows first)."""
         dofs = np.asarray(dofs, dtype=np.int64)
         self.ensure(dofs)
         return self._row_of[dofs]
@@ -180,14 +180,14 @@ class ResponseBasis:
         self._qn = np.vstack([self._qn, q]) if len(self._qn) else q
 
     def node_gain(self, nodes: np.ndarray) -> np.ndarray:
-        """Q[n, e] (k, E): max von Mises at element e per newton at node n, any direction."""
+        """Return Q[n, e] (k, E): max von Mises at e per newton at node n, any direction."""
         nodes = np.asarray(nodes, dtype=np.int64)
         self.ensure(np.concatenate([2 * nodes, 2 * nodes + 1]))
         return self._qn[self._q_of[nodes]]
 
     @property
     def table(self) -> np.ndarray:
-        """All known rows, (n_rows, 3E); index with :meth:`row_index`."""
+        """Return all known rows, (n_rows, 3E); index with :meth:`row_index`."""
         return self._rows
 
     # -- disk cache ---------------------------------------------------------------------
@@ -198,8 +198,8 @@ class ResponseBasis:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix='.tmp')
         try:
             with os.fdopen(fd, 'wb') as fh:
-                np.savez(fh, row_of=self._row_of, rows=self._rows, q_of=self._q_of, qn=self._qn,
-                         edge_gain=self._edge_gain, edge_slot=self._edge_slot,
+                np.savez(fh, row_of=self._row_of, rows=self._rows, q_of=self._q_of,
+                         qn=self._qn, edge_gain=self._edge_gain, edge_slot=self._edge_slot,
                          n_dof=np.int64(self.n_dof), width=np.int64(self.width))
                 fh.flush()
                 os.fsync(fh.fileno())

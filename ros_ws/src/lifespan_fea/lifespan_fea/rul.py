@@ -1,6 +1,8 @@
 """
-The RUL pipeline of the paper's Fig. RUL_cal: load history -> FEA stress history ->
-rainflow -> Basquin / Miner -> element RUL -> tool RUL (eta* = min_i (1 / D_i - 1)).
+The RUL pipeline of the paper's Fig. RUL_cal, from load history to tool RUL.
+
+Load history -> FEA stress history -> rainflow -> Basquin / Miner -> element RUL -> tool
+RUL (eta* = min_i (1 / D_i - 1)).
 
 :class:`ToolModel` holds everything that is computed once per tool and mesh (mesh, load
 mapper, unit-load response basis, cached on disk); :func:`estimate_rul` is the per-episode
@@ -14,11 +16,11 @@ import pathlib
 from typing import Optional
 
 from lifespan_fea.damage import (all_damage, bound_from_extent, DamageConfig, max_damage,
-                                  rul_from_damage)
+                                 rul_from_damage)
 from lifespan_fea.fea import (edge_shape, LoadMapper, LoadMapperConfig, Placement,
                               PlaneStressModel, von_mises)
 from lifespan_fea.history import LoadHistory
-from lifespan_fea.mesh import Mesh, MeshConfig, mesh_tool
+from lifespan_fea.mesh import Mesh, mesh_tool, MeshConfig
 from lifespan_fea.response import cache_key, ResponseBasis
 from lifespan_fea.tool import load_tool, Tool
 import numpy as np
@@ -228,9 +230,8 @@ class ToolModel:
                   np.abs(edge_shape(end0)[:, :2] - edge_shape(s0)[:, :2]) * f0[:, None])
         # ... and, for adjacent edges, the second leg from the corner on the later edge.
         adj = ~same
-        np.add.at(gcoef, e1[t0][adj], np.abs(edge_shape(s1[adj])[:, :2]
-                                              - edge_shape(corner1[adj])[:, :2])
-                  * f0[adj, None])
+        leg = np.abs(edge_shape(s1[adj])[:, :2] - edge_shape(corner1[adj])[:, :2])
+        np.add.at(gcoef, e1[t0][adj], leg * f0[adj, None])
         used = np.nonzero(gcoef.any(axis=1))[0]
         g = self.basis.edge_gains(used)
         tv = qcoef @ qmax + np.einsum('kc,kce->e', gcoef[used], g)
@@ -238,7 +239,7 @@ class ToolModel:
 
 
 def direct_stress_history(model: ToolModel, history: LoadHistory) -> np.ndarray:
-    """Reference path: assemble each sample's load vector and solve -> (3, T, E)."""
+    """Compute stresses (3, T, E) the reference way: each sample's load vector, solved."""
     fea = model.basis.model
     f = np.zeros((fea.n_dof, history.n_samples))
     for t in range(history.n_samples):

@@ -74,7 +74,7 @@ class FeaServiceConfig:
             raise ValueError('tool must be a built-in id or a tool YAML path')
 
     def fea_config(self) -> FeaConfig:
-        """The FEA options these parameters stand for."""
+        """Return the FEA options these parameters stand for."""
         return FeaConfig(
             mesh=MeshConfig(max_edge_m=float(self.mesh_size_m)),
             loads=LoadMapperConfig(tolerance_m=float(self.contact_tolerance_m)),
@@ -82,7 +82,7 @@ class FeaServiceConfig:
                                 endurance_limit_pa=float(self.endurance_limit_pa)))
 
     def cache_path(self) -> pathlib.Path:
-        """The cache folder in use."""
+        """Return the cache folder in use."""
         return pathlib.Path(self.cache_dir) if self.cache_dir else default_cache_dir()
 
 
@@ -135,7 +135,7 @@ class RulService:
         return float(min(value, self.config.rul_cap)) if not math.isnan(value) else 0.0
 
     def model_for(self, tool: str) -> ToolModel:
-        """The prepared model of a tool id or path (parsed afresh, cached by content)."""
+        """Return the prepared model of a tool id or path (parsed afresh, cached by content)."""
         path = resolve_tool_path(tool or self.config.tool)
         try:
             text = path.read_text()
@@ -168,8 +168,8 @@ class RulService:
             result = estimate_rul(model, history, full_map=full_map)
         except _EXPECTED as exc:
             return RulReply(False, str(exc))
-        damage = [] if result.element_damage is None else [float(d) for d in
-                                                            result.element_damage]
+        damage = [] if result.element_damage is None else [
+            float(d) for d in result.element_damage]
         note = ''
         if result.out_of_plane_fraction > 0.01:
             note = ('%.1f%% of the force magnitude is normal to the plate and was ignored '

@@ -100,7 +100,7 @@ class Tool:
 
     @property
     def mount_polygon(self) -> Polygon:
-        """The clamped polygon as a shapely geometry."""
+        """Return the clamped polygon as a shapely geometry."""
         return Polygon(self.mount)
 
 
@@ -272,7 +272,8 @@ def _material(name: str, spec: Any, source: str) -> Material:
     optional = ('ultimate_strength_pa', 'endurance_limit_pa')
     unknown = set(spec) - set(required) - set(optional)
     if unknown:
-        raise ToolFileError('%s: material %r has unknown keys %s' % (source, name, sorted(unknown)))
+        raise ToolFileError('%s: material %r has unknown keys %s'
+                            % (source, name, sorted(unknown)))
     values = {k: _number(spec[k], 'material.' + k, source) for k in spec}
     try:
         return Material(name=name, **values)

@@ -6,7 +6,7 @@ from lifespan_fea.bench import sliding_history
 from lifespan_fea.damage import all_damage
 from lifespan_fea.history import HistoryError, LoadHistory
 from lifespan_fea.rul import direct_stress_history, estimate_rul, ToolModel
-from lifespan_fea.tool import parse_tool
+from lifespan_fea.tool import parse_tool, TOOLS_DIR
 import numpy as np
 import pytest
 
@@ -87,27 +87,26 @@ def test_points_off_the_tool_are_rejected(tool1_model):
         estimate_rul(tool1_model, history)
 
 
-@pytest.mark.parametrize('kwargs,message', [
-    (dict(time=[0.0], sample=[], point=np.zeros((0, 3)), force=np.zeros((0, 3))), '1 sample'),
-    (dict(time=[], sample=[], point=np.zeros((0, 3)), force=np.zeros((0, 3))), '0 sample'),
-    (dict(time=[0.0, 1.0, 0.5], sample=[], point=np.zeros((0, 3)), force=np.zeros((0, 3))),
-     'backwards'),
-    (dict(time=[0.0, math.nan], sample=[], point=np.zeros((0, 3)), force=np.zeros((0, 3))),
-     'NaN'),
-    (dict(time=[0.0, 1.0], sample=[1], point=[[0.0, 0.17, math.inf]], force=[[1, 0, 0]]),
-     'point'),
-    (dict(time=[0.0, 1.0], sample=[1], point=[[0.0, 0.17, 0.0]], force=[[math.nan, 0, 0]]),
-     'force'),
-    (dict(time=[0.0, 1.0], sample=[2], point=[[0.0, 0.17, 0.0]], force=[[1, 0, 0]]),
-     'sample indices'),
+NO_CONTACT = ([], np.zeros((0, 3)), np.zeros((0, 3)))
+ONE = [1]
+
+
+@pytest.mark.parametrize('args,message', [
+    (([0.0],) + NO_CONTACT, '1 sample'),
+    (([],) + NO_CONTACT, '0 sample'),
+    (([0.0, 1.0, 0.5],) + NO_CONTACT, 'backwards'),
+    (([0.0, math.nan],) + NO_CONTACT, 'NaN'),
+    (([0.0, 1.0], ONE, [[0.0, 0.17, math.inf]], [[1, 0, 0]]), 'point'),
+    (([0.0, 1.0], ONE, [[0.0, 0.17, 0.0]], [[math.nan, 0, 0]]), 'force'),
+    (([0.0, 1.0], [2], [[0.0, 0.17, 0.0]], [[1, 0, 0]]), 'sample indices'),
 ])
-def test_bad_histories_are_rejected(kwargs, message):
+def test_bad_histories_are_rejected(args, message):
     with pytest.raises(HistoryError, match=message):
-        LoadHistory.from_arrays(**kwargs)
+        LoadHistory.from_arrays(*args)
 
 
 def test_cache_round_trip_and_key(tmp_path, rng):
-    text = (pytest.importorskip('lifespan_fea.tool').TOOLS_DIR / 'tool4.yaml').read_text()
+    text = (TOOLS_DIR / 'tool4.yaml').read_text()
     first = ToolModel(parse_tool(text, 'a'), cache_dir=tmp_path)
     assert not first.loaded_from_cache and first.cache_path.exists()
     again = ToolModel(parse_tool(text, 'b'), cache_dir=tmp_path)

@@ -1,7 +1,7 @@
 """Plane-stress T6 FEA against beam theory, its own refinement and scikit-fem."""
 
 from lifespan_fea.fea import FeaError, LoadMapper, PlaneStressModel
-from lifespan_fea.mesh import Mesh, MeshConfig, mesh_tool
+from lifespan_fea.mesh import Mesh, mesh_tool, MeshConfig
 from lifespan_fea.tool import parse_tool
 import numpy as np
 import pytest

@@ -2,7 +2,7 @@
 
 from lifespan_fea.history import LoadHistory
 from lifespan_fea.rul import estimate_rul, ToolModel
-from lifespan_fea.tool import builtin_tool_ids, load_tool, parse_tool, ToolFileError
+from lifespan_fea.tool import builtin_tool_ids, load_tool, ToolFileError
 from lifespan_fea.yaml_io import load_yaml
 import numpy as np
 import pytest
