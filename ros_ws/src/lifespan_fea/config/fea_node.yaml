@@ -2,7 +2,7 @@
 fea_node:
   ros__parameters:
     tool: tool1                 # default tool: built-in id or tool YAML path
-    mesh_size_m: 0.003          # target element edge length, m
+    mesh_size_m: 0.0035         # target element edge length, m
     cache_dir: ''               # '' = $LIFESPAN_CACHE_DIR or ~/.cache/lifespan_fea
     rul_cap: 1.0e12             # RUL reported when a history does no damage
     contact_tolerance_m: 0.002  # how far off the outline a contact may lie, m

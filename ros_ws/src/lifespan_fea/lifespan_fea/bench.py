@@ -101,7 +101,7 @@ def run(tool: str = 'tool1', edges_mm=(None,), repeat_c: int = 50, subset: int =
         'h (mm)', 'elems', '(a) s', '(b) s', '(c) ms', '(a)/(c)', '(b)/(c)', 'max rel err',
         'prep s'))
     for h in edges_mm:
-        cfg = FeaConfig() if h is None else FeaConfig(mesh=MeshConfig(max_edge_m=h / 1e3))
+        cfg = FeaConfig() if h is None else FeaConfig(mesh=MeshConfig.of_size(h / 1e3))
         t0 = time.perf_counter()
         model = ToolModel(load_tool(tool), cfg, cache_dir=None, precompute=h is None)
         prep = time.perf_counter() - t0

@@ -26,7 +26,7 @@ import numpy as np
 
 
 def _model(args) -> ToolModel:
-    cfg = FeaConfig(mesh=MeshConfig(max_edge_m=args.mesh_size))
+    cfg = FeaConfig(mesh=MeshConfig.of_size(args.mesh_size))
     cache = None if args.no_cache else pathlib.Path(args.cache_dir or default_cache_dir())
     return ToolModel(load_tool(args.tool), cfg, cache)
 
@@ -43,7 +43,7 @@ def cmd_list(args) -> int:
 def cmd_show(args) -> int:
     tool = load_tool(args.tool)
     from lifespan_fea.mesh import mesh_tool
-    mesh = mesh_tool(tool, MeshConfig(max_edge_m=args.mesh_size))
+    mesh = mesh_tool(tool, MeshConfig.of_size(args.mesh_size))
     out = pathlib.Path(args.output or '%s_mesh.png' % tool.name)
     plots.plot_mesh(tool, mesh, out)
     print('%s: %d elements, %d nodes, %d clamped -> %s'

@@ -13,6 +13,7 @@ import math
 
 from lifespan_fea.tool import Tool
 import numpy as np
+from scipy.spatial import cKDTree
 import shapely
 from shapely.geometry import MultiLineString, Polygon
 from shapely.ops import unary_union
@@ -27,10 +28,16 @@ class MeshConfig:
     :param max_edge_m: target edge length of the triangles (m); the area bound given to
         Triangle is that of an equilateral triangle with this edge.
     :param min_angle_deg: minimum angle of any triangle (Triangle's quality bound).
+    :param corner_edge_m: edge length at corners of the outline (fillet facets, re-entrant
+        corners, notch tips), where stress concentrates and varies fastest.
+    :param growth: how fast the edge length grows with distance from a corner (m per m),
+        up to ``max_edge_m``.
     """
 
-    max_edge_m: float = 0.003
+    max_edge_m: float = 0.0035
     min_angle_deg: float = 30.0
+    corner_edge_m: float = 0.0007
+    growth: float = 0.35
 
     def __post_init__(self):
         if not (isinstance(self.max_edge_m, (int, float)) and 1e-5 <= self.max_edge_m <= 1.0):
@@ -38,10 +45,28 @@ class MeshConfig:
         if not (isinstance(self.min_angle_deg, (int, float))
                 and 0.0 <= self.min_angle_deg <= 33.0):
             raise ValueError('min_angle_deg must lie in [0, 33], got %r' % self.min_angle_deg)
+        if not (isinstance(self.corner_edge_m, (int, float))
+                and 1e-6 <= self.corner_edge_m <= self.max_edge_m):
+            raise ValueError('corner_edge_m must lie in [1e-6, max_edge_m], got %r'
+                             % self.corner_edge_m)
+        if not (isinstance(self.growth, (int, float)) and 0.05 <= self.growth <= 10.0):
+            raise ValueError('growth must lie in [0.05, 10], got %r' % self.growth)
+
+    @classmethod
+    def of_size(cls, max_edge_m: float) -> 'MeshConfig':
+        """Parameters for a target edge length, the corner size scaled with it."""
+        ref = cls()
+        return cls(max_edge_m=float(max_edge_m),
+                   corner_edge_m=float(max_edge_m) * ref.corner_edge_m / ref.max_edge_m)
 
     def key(self) -> str:
         """Text that identifies these parameters in cache keys."""
-        return 'T6:h=%.9g:q=%.6g' % (self.max_edge_m, self.min_angle_deg)
+        return 'T6:h=%.9g:q=%.6g:hc=%.9g:g=%.6g' % (self.max_edge_m, self.min_angle_deg,
+                                                    self.corner_edge_m, self.growth)
+
+    def edge_at(self, distance_m: np.ndarray) -> np.ndarray:
+        """Target edge length at a distance from the nearest outline corner, m."""
+        return np.minimum(self.max_edge_m, self.corner_edge_m + self.growth * distance_m)
 
 
 @dataclass(frozen=True)
@@ -83,14 +108,23 @@ class Mesh:
 def _segments(tool: Tool):
     """Noded segments of the outline and of every internal region, cutout and mount edge."""
     solid = tool.solid
-    rings = [Polygon(r.polygon).exterior for r in tool.regions]
-    rings += [Polygon(c).exterior for c in tool.cutouts]
+    # Element edges must follow the outline, the mount and every change of thickness; the
+    # edges between regions of equal thickness are not needed (and small angles between
+    # them would only force tiny elements), so regions are merged per thickness first.
+    by_thickness: dict = {}
+    for r in tool.regions:
+        by_thickness.setdefault(r.thickness_m, []).append(Polygon(r.polygon))
+    rings = []
+    for polys in by_thickness.values():
+        merged = unary_union(polys)
+        for part in getattr(merged, 'geoms', [merged]):
+            rings += [part.exterior] + list(part.interiors)
     rings.append(Polygon(tool.mount).exterior)
     lines = [solid.exterior] + list(solid.interiors)
-    for ring in rings:
-        inside = ring.intersection(solid)
-        if not inside.is_empty:
-            lines.append(inside)
+    if len(by_thickness) > 1:
+        lines += [ring.intersection(solid) for ring in rings[:-1]]
+    lines.append(rings[-1].intersection(solid))
+    lines = [g for g in lines if not g.is_empty]
     noded = unary_union(lines)
     if noded.geom_type == 'LineString':
         noded = MultiLineString([noded])
@@ -107,6 +141,20 @@ def _segments(tool: Tool):
     return np.array(list(vertices)), np.array(sorted(segments))
 
 
+def _corners(tool: Tool, min_turn_deg: float = 5.0) -> np.ndarray:
+    """Vertices of the outline where it turns by more than ``min_turn_deg``."""
+    out = []
+    for ring in [tool.solid.exterior] + list(tool.solid.interiors):
+        pts = np.asarray(ring.coords)[:-1]
+        d_in = pts - np.roll(pts, 1, axis=0)
+        d_out = np.roll(pts, -1, axis=0) - pts
+        cross = d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0]
+        dot = np.einsum('ij,ij->i', d_in, d_out)
+        turn = np.degrees(np.abs(np.arctan2(cross, dot)))
+        out.append(pts[turn > min_turn_deg])
+    return np.vstack(out) if out else np.zeros((0, 2))
+
+
 def mesh_tool(tool: Tool, config: MeshConfig = MeshConfig()) -> Mesh:
     """Mesh the tool with T6 elements (see the module docstring)."""
     vertices, segments = _segments(tool)
@@ -116,7 +164,23 @@ def mesh_tool(tool: Tool, config: MeshConfig = MeshConfig()) -> Mesh:
     if holes:
         pslg['holes'] = np.array(holes)
     max_area = math.sqrt(3.0) / 4.0 * config.max_edge_m ** 2
-    result = triangle.triangulate(pslg, 'pq%.6fa%.15fQ' % (config.min_angle_deg, max_area))
+    quality = 'q%.6f' % config.min_angle_deg
+    result = triangle.triangulate(pslg, 'p%sa%.15fQ' % (quality, max_area))
+    # Grade the mesh towards the outline's corners: refine every triangle larger than the
+    # size field allows, a few passes (Triangle's -r with per-triangle area bounds).
+    corners = _corners(tool)
+    if len(corners):
+        tree = cKDTree(corners)
+        for _ in range(8):
+            cent = result['vertices'][result['triangles']].mean(axis=1)
+            target = math.sqrt(3.0) / 4.0 * config.edge_at(tree.query(cent)[0]) ** 2
+            p = result['vertices'][result['triangles']]
+            area = 0.5 * np.abs((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+                                - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
+            if np.all(area <= target * 1.01):
+                break
+            result = dict(result, triangle_max_area=np.maximum(target, 1e-16)[:, None])
+            result = triangle.triangulate(result, 'rp%saQ' % quality)
     corner_xy = np.asarray(result['vertices'], dtype=float)
     tris = np.asarray(result['triangles'], dtype=np.int64)
     # Keep triangles inside the solid (Triangle removes concavities from the hull already;

@@ -50,7 +50,7 @@ class FeaServiceConfig:
     """
 
     tool: str = 'tool1'
-    mesh_size_m: float = 0.003
+    mesh_size_m: float = 0.0035
     cache_dir: str = ''
     rul_cap: float = 1e12
     contact_tolerance_m: float = 0.002
@@ -76,7 +76,7 @@ class FeaServiceConfig:
     def fea_config(self) -> FeaConfig:
         """Return the FEA options these parameters stand for."""
         return FeaConfig(
-            mesh=MeshConfig(max_edge_m=float(self.mesh_size_m)),
+            mesh=MeshConfig.of_size(self.mesh_size_m),
             loads=LoadMapperConfig(tolerance_m=float(self.contact_tolerance_m)),
             damage=DamageConfig(goodman=self.goodman,
                                 endurance_limit_pa=float(self.endurance_limit_pa)))

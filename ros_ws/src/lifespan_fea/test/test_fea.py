@@ -24,7 +24,7 @@ mount:
 
 def _solve(h=None):
     tool = parse_tool(CANTILEVER, 'cantilever')
-    mesh = mesh_tool(tool, MeshConfig() if h is None else MeshConfig(max_edge_m=h))
+    mesh = mesh_tool(tool, MeshConfig() if h is None else MeshConfig.of_size(h))
     model = PlaneStressModel(mesh, tool.material)
     mapper = LoadMapper(mesh, tool.mount)
     # Tip shear as parabolic point loads over the end face (total P, downwards).
@@ -42,16 +42,20 @@ def _tip(mesh, u):
     return -u[2 * tip + 1]
 
 
-def test_bending_stress_at_mid_span_matches_euler_bernoulli():
-    _, mesh, model, u = _solve()
+def _mid_span_stress_error(mesh, model, u):
+    """Largest error of sigma_xx near mid-span against M y / I (exact there in 2-D)."""
     s = model.stresses(u)
     c = mesh.centroids
     inertia = T * H ** 3 / 12
     sel = (np.abs(c[:, 0] - L / 2) < 0.004) & (np.abs(c[:, 1]) > 0.25 * H)
     assert sel.sum() >= 4
     expected = P * (L - c[sel, 0]) * c[sel, 1] / inertia
-    err = np.max(np.abs(s[0, sel] - expected)) / np.max(np.abs(expected))
-    assert err < 0.03
+    return np.max(np.abs(s[0, sel] - expected)) / np.max(np.abs(expected))
+
+
+def test_bending_stress_at_mid_span_matches_euler_bernoulli():
+    _, mesh, model, u = _solve()
+    assert _mid_span_stress_error(mesh, model, u) < 0.03
 
 
 def test_tip_deflection_matches_timoshenko():
@@ -63,10 +67,12 @@ def test_tip_deflection_matches_timoshenko():
 
 
 def test_converges_under_refinement():
-    tips = [_tip(m, u) for _, m, _, u in (_solve(h) for h in (0.004, 0.002, 0.001, 0.0005))]
-    errors = np.abs(np.array(tips[:-1]) - tips[-1])
+    errors = [_mid_span_stress_error(m, model, u)
+              for _, m, model, u in (_solve(h) for h in (0.004, 0.002, 0.001, 0.0005))]
     assert np.all(np.diff(errors) < 0), errors
     assert errors[-1] < errors[0] / 4
+    tips = [_tip(m, u) for _, m, _, u in (_solve(h) for h in (0.004, 0.001))]
+    assert abs(tips[1] - tips[0]) < 0.002 * tips[1]
 
 
 def test_matches_scikit_fem():
@@ -101,7 +107,7 @@ def test_matches_scikit_fem():
 
 def test_degenerate_problems_get_clear_errors():
     tool = parse_tool(CANTILEVER, 'cantilever')
-    mesh = mesh_tool(tool, MeshConfig(max_edge_m=0.004))
+    mesh = mesh_tool(tool, MeshConfig.of_size(0.004))
     free = Mesh(mesh.nodes, mesh.elements, mesh.thickness, np.zeros_like(mesh.clamped),
                 mesh.boundary_edges)
     with pytest.raises(FeaError, match='no clamped material'):
@@ -116,7 +122,7 @@ def test_degenerate_problems_get_clear_errors():
 def test_singular_stiffness_is_caught_by_the_residual():
     """A single clamped node leaves a rigid rotation free: the solve must refuse."""
     tool = parse_tool(CANTILEVER, 'cantilever')
-    mesh = mesh_tool(tool, MeshConfig(max_edge_m=0.004))
+    mesh = mesh_tool(tool, MeshConfig.of_size(0.004))
     one = np.zeros_like(mesh.clamped)
     one[int(np.argmin(np.linalg.norm(mesh.nodes - [0.0, 0.0], axis=1)))] = True
     with pytest.raises(FeaError, match='singular'):

@@ -1,0 +1,124 @@
+"""
+The project's main job as it stands: the lifespan pipeline end to end through fea_node.
+
+fea_node and a client run in one process on one executor, with a real RMW. For every
+built-in tool the client sends a front push and a side push (480 load samples each) to
+``estimate_rul``, prints the RUL of both strategies, and writes heat-maps (von Mises at the
+peak, damage, RUL) to out/demo/. Then it records three executions of one physical tool in a
+damage ledger through ``~/record_execution``.
+"""
+
+import pathlib
+import sys
+import tempfile
+import threading
+import time
+
+from geometry_msgs.msg import Point, Vector3
+from lifespan_fea import plots
+from lifespan_fea.fea_node import FeaNode
+from lifespan_fea.pushes import push_history
+from lifespan_fea.tool import load_tool
+from lifespan_interfaces.msg import LoadSample, PointLoad
+from lifespan_interfaces.srv import EstimateRul, RecordExecution
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+OUT = pathlib.Path(__file__).resolve().parents[1] / 'out' / 'demo'
+TOOLS = ['tool1', 'tool2', 'tool3', 'tool4', 'tool1_notched', 'tool2_notched']
+
+
+def to_msgs(history):
+    samples = [LoadSample(time=float(t), loads=[]) for t in history.time]
+    for s, p, f in zip(history.sample, history.point, history.force):
+        samples[int(s)].loads.append(PointLoad(
+            point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+            force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2]))))
+    return samples
+
+
+def call(client, request):
+    future = client.call_async(request)
+    done = threading.Event()
+    future.add_done_callback(lambda _: done.set())
+    if not done.wait(300.0):
+        raise RuntimeError('no reply from %s' % client.srv_name)
+    return future.result()
+
+
+def main() -> int:
+    OUT.mkdir(parents=True, exist_ok=True)
+    context = Context()
+    rclpy.init(context=context)
+    ledger = pathlib.Path(tempfile.mkdtemp()) / 'tool1-ledger.json'
+    fea = FeaNode(context=context, parameter_overrides=[
+        Parameter('precompute_builtin', value=False),
+        Parameter('ledger_path', value=str(ledger))])
+    client = Node('demo_client', context=context)
+    estimate = client.create_client(EstimateRul, 'estimate_rul')
+    record = client.create_client(RecordExecution, '/fea_node/record_execution')
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(fea)
+    executor.add_node(client)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        estimate.wait_for_service(timeout_sec=10.0)
+        print('RUL (executions left) of each tool under one push, via fea_node estimate_rul')
+        print('%-15s %14s %14s %10s %9s' % ('tool', 'front push', 'side push', 'ratio',
+                                            'time (s)'))
+        for tool_id in TOOLS:
+            tool = load_tool(tool_id)
+            ruls = {}
+            t0 = time.perf_counter()
+            for side in ('front', 'side'):
+                history = push_history(tool, side)
+                reply = call(estimate, EstimateRul.Request(tool=tool_id,
+                                                           history=to_msgs(history)))
+                if not reply.success:
+                    print('%s %s: %s' % (tool_id, side, reply.message))
+                    return 1
+                ruls[side] = reply.rul
+                model = fea.service.model_for(tool_id)
+                damage = np.asarray(reply.element_damage)
+                vm = model.von_mises_history(history)
+                peak = int(np.argmax(vm.max(axis=1)))
+                sel = history.sample == peak
+                loads = (history.point[sel, :2], history.force[sel, :2])
+                plots.plot_stress(model.tool, model.mesh, vm[peak],
+                                  OUT / ('%s_%s_stress.png' % (tool_id, side)), loads,
+                                  '%s, %s push: von Mises at the peak' % (tool_id, side))
+                plots.plot_rul(model.tool, model.mesh, damage,
+                               OUT / ('%s_%s_rul.png' % (tool_id, side)), loads,
+                               '%s, %s push: RUL %.3g' % (tool_id, side, reply.rul))
+            ratio = max(ruls.values()) / min(ruls.values())
+            print('%-15s %14.4g %14.4g %10.3g %9.2f' % (tool_id, ruls['front'], ruls['side'],
+                                                        ratio, time.perf_counter() - t0))
+        print('\nA damage ledger for one physical tool1, side pushes (%s):' % ledger)
+        history = to_msgs(push_history(load_tool('tool1'), 'side', peak_force_n=25.0))
+        for _ in range(3):
+            r = call(record, RecordExecution.Request(tool='tool1', history=history))
+            if not r.success:
+                print('record_execution: %s' % r.message)
+                return 1
+            print('  execution %d: accumulated damage %.4g, predicted executions left %.4g, '
+                  'weakest point (%.1f, %.1f) mm' % (r.executions, r.accumulated_damage,
+                                                     r.executions_left,
+                                                     r.weakest_point.x * 1e3,
+                                                     r.weakest_point.y * 1e3))
+        print('\nHeat-maps: %s' % OUT)
+    finally:
+        executor.shutdown()
+        spinner.join(timeout=10.0)
+        fea.destroy_node()
+        client.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
