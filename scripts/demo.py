@@ -83,18 +83,10 @@ def main() -> int:
                     print('%s %s: %s' % (tool_id, side, reply.message))
                     return 1
                 ruls[side] = reply.rul
-                model = fea.service.model_for(tool_id)
-                damage = np.asarray(reply.element_damage)
-                vm = model.von_mises_history(history)
-                peak = int(np.argmax(vm.max(axis=1)))
-                sel = history.sample == peak
-                loads = (history.point[sel, :2], history.force[sel, :2])
-                plots.plot_stress(model.tool, model.mesh, vm[peak],
-                                  OUT / ('%s_%s_stress.png' % (tool_id, side)), loads,
-                                  '%s, %s push: von Mises at the peak' % (tool_id, side))
-                plots.plot_rul(model.tool, model.mesh, damage,
-                               OUT / ('%s_%s_rul.png' % (tool_id, side)), loads,
-                               '%s, %s push: RUL %.3g' % (tool_id, side, reply.rul))
+                plots.episode_figures(fea.service.model_for(tool_id), history,
+                                      np.asarray(reply.element_damage),
+                                      OUT / ('%s_%s' % (tool_id, side)),
+                                      '%s, %s push' % (tool_id, side))
             ratio = max(ruls.values()) / min(ruls.values())
             print('%-15s %14.4g %14.4g %10.3g %9.2f' % (tool_id, ruls['front'], ruls['side'],
                                                         ratio, time.perf_counter() - t0))

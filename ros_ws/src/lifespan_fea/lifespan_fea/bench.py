@@ -129,8 +129,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--tool', default='tool1')
     parser.add_argument('--scaling', action='store_true',
-                        help='also run at about 8k and 32k elements')
+                        help='also run at about 8k and 32k elements (Tool1)')
     args = parser.parse_args(argv)
-    sizes = [None, 2.6, 1.3, 0.65] if args.scaling else [None]
+    sizes = [None, 1.8, 0.85] if args.scaling else [None]
     run(args.tool, sizes, subset=24)
     return 0

@@ -22,7 +22,6 @@ from lifespan_fea.mesh import MeshConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
 from lifespan_fea.service import default_cache_dir
 from lifespan_fea.tool import builtin_tool_ids, load_tool, ToolFileError
-import numpy as np
 
 
 def _model(args) -> ToolModel:
@@ -56,19 +55,8 @@ def cmd_estimate(args) -> int:
     history = load_history(pathlib.Path(args.history))
     result = estimate_rul(model, history, full_map=True)
     out = pathlib.Path(args.output_dir)
-    loads = (history.point[:, :2], history.force[:, :2])
-    vm = model.von_mises_history(history)
-    peak = int(np.argmax(vm.max(axis=1)))
-    sel = history.sample == peak
-    pictures = [
-        plots.plot_stress(model.tool, model.mesh, vm[peak], out / 'stress.png',
-                          (history.point[sel, :2], history.force[sel, :2]),
-                          '%s: von Mises at sample %d (t = %.3g s)'
-                          % (model.tool.name, peak, history.time[peak])),
-        plots.plot_damage(model.tool, model.mesh, result.element_damage, out / 'damage.png',
-                          loads),
-        plots.plot_rul(model.tool, model.mesh, result.element_damage, out / 'rul.png', loads),
-    ]
+    pictures = plots.episode_figures(model, history, result.element_damage,
+                                     out / model.tool.name, model.tool.name)
     summary = {
         'tool': model.tool.name, 'elements': model.mesh.n_elements,
         'samples': history.n_samples, 'contacts': int(len(history.sample)),

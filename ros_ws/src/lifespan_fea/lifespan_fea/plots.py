@@ -116,3 +116,31 @@ def plot_rul(tool: Tool, mesh: Mesh, damage: np.ndarray, path: pathlib.Path,
     weakest = mesh.centroids[int(np.argmin(rul))] if damage.max() > 0 else None
     return _finish(ax, fig, tool, title or '%s: RUL %.3g executions' % (tool.name, lo), path,
                    weakest, loads)
+
+
+def _suffixed(prefix: pathlib.Path, what: str) -> pathlib.Path:
+    return prefix.with_name('%s_%s.png' % (prefix.name, what))
+
+
+def episode_figures(model, history, damage: np.ndarray, prefix: pathlib.Path,
+                    label: str) -> list:
+    """
+    Write the stress (at the sample with the highest stress), damage and RUL heat-maps.
+
+    :param model: the :class:`~lifespan_fea.rul.ToolModel` the history was evaluated on.
+    :param damage: per-element damage of the history (E,).
+    :param prefix: path prefix; ``_stress.png``, ``_damage.png``, ``_rul.png`` are added.
+    :param label: words for the titles, e.g. ``'tool1, front push'``.
+    """
+    vm = model.von_mises_history(history)
+    peak = int(np.argmax(vm.max(axis=1)))
+    sel = history.sample == peak
+    at_peak = (history.point[sel, :2], history.force[sel, :2])
+    everything = (history.point[:, :2], history.force[:, :2])
+    rul = 1.0 / damage.max() - 1.0 if damage.max() > 0 else float('inf')
+    prefix = pathlib.Path(prefix)
+    return [
+        plot_stress(model.tool, model.mesh, vm[peak], _suffixed(prefix, 'stress'), at_peak, '%s: von Mises at t = %.2f s' % (label, history.time[peak])),
+        plot_damage(model.tool, model.mesh, damage, _suffixed(prefix, 'damage'), everything, '%s: damage per execution' % label),
+        plot_rul(model.tool, model.mesh, damage, _suffixed(prefix, 'rul'), everything, '%s: RUL %.3g executions' % (label, rul)),
+    ]
