@@ -22,7 +22,7 @@ OUT = (pathlib.Path(__file__).resolve().parents[1] / 'ros_ws' / 'src' / 'lifespa
        / 'lifespan_fea' / 'data' / 'tools')
 FILLET_M = 0.004            # fillet radius, m (smaller where an edge is short)
 FAN = 12
-MOUNT = {'half_width': 0.02, 'y0': -0.02, 'y1': 0.02}
+MOUNT_Y = (-0.020, 0.020)   # the clamp covers the handle's width over this span of y, m
 
 # name: (description, default thickness, [(label, xmin, ymin, xmax, ymax, thickness)])
 TOOLS = {
@@ -133,11 +133,9 @@ def write(name, description, default_t, rods, cutouts=()):
     if cutouts:
         lines.append('cutouts:')
         lines += ['  - polygon: %s' % fmt(c) for c in cutouts]
-    m = MOUNT
-    lines += ['mount:', '  polygon: %s' % fmt([(-m['half_width'], m['y0']),
-                                               (m['half_width'], m['y0']),
-                                               (m['half_width'], m['y1']),
-                                               (-m['half_width'], m['y1'])])]
+    x0, x1 = next((r[1], r[3]) for r in rods if r[0] == 'handle')
+    y0, y1 = MOUNT_Y
+    lines += ['mount:', '  polygon: %s' % fmt([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])]
     (OUT / ('%s.yaml' % name)).write_text('\n'.join(lines) + '\n')
 
 

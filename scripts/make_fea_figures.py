@@ -3,7 +3,7 @@ Heat-maps of the four tools under a front push and a side push, for docs/fea/.
 
 Uses the reference pushes of :mod:`lifespan_fea.pushes` (15 N peak, 480 samples) and
 writes, per tool and push, the von Mises stress at the peak sample and the RUL map, plus
-a table of the RULs (docs/fea/README.md). Run: env/run.sh python scripts/make_fea_figures.py
+docs/fea/README.md with a table of the RULs. Run: env/run.sh python scripts/make_fea_figures.py
 """
 
 import pathlib
@@ -15,6 +15,14 @@ from lifespan_fea.service import default_cache_dir
 
 OUT = pathlib.Path(__file__).resolve().parents[1] / 'docs' / 'fea'
 TOOLS = ['tool1', 'tool2', 'tool3', 'tool4', 'tool1_notched', 'tool2_notched']
+HEADER = """Each tool under the two reference pushes of `lifespan_fea.pushes` (15 N peak with
+stick-slip pulsation, 480 load samples, the contact sliding 1 cm along the face): a **front
+push** on the top of the head (force along -y) and a **side push** on the side face farther
+from the mount axis. For each: von Mises stress at the most stressed sample, and the
+per-element RUL on a log scale, with the weakest element marked. Regenerate with
+`env/run.sh python scripts/make_fea_figures.py`. Default mesh (3.5 mm, graded to 0.7 mm at
+outline corners). Absolute RULs depend on the assumed S-N curve and on mesh resolution (see
+the lifespan_fea README): compare strategies, not absolute lives."""
 
 
 def main() -> None:
@@ -39,8 +47,19 @@ def main() -> None:
             s.weakest_point[1] * 1e3, max(f.rul, s.rul) / min(f.rul, s.rul)))
     table = '\n'.join(['| tool | elements | front-push RUL | weakest (mm) | side-push RUL '
                        '| weakest (mm) | ratio |', '|---|---|---|---|---|---|---|'] + rows)
-    (OUT / 'rul_table.md').write_text(table + '\n')
+    (OUT / 'README.md').write_text(readme(table))
     print(table)
+
+
+def readme(table: str) -> str:
+    lines = ['# FEA heat-maps of the built-in tools', '', HEADER, '', table, '']
+    for t in TOOLS:
+        lines += ['## %s' % t, '',
+                  '| mesh | front push: stress | front push: RUL | side push: stress '
+                  '| side push: RUL |', '|---|---|---|---|---|',
+                  '| ![](%s_mesh.png) | ![](%s_front_stress.png) | ![](%s_front_rul.png) '
+                  '| ![](%s_side_stress.png) | ![](%s_side_rul.png) |' % ((t,) * 5), '']
+    return '\n'.join(lines)
 
 
 if __name__ == '__main__':

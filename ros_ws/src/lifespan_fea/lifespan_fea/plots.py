@@ -140,7 +140,10 @@ def episode_figures(model, history, damage: np.ndarray, prefix: pathlib.Path,
     rul = 1.0 / damage.max() - 1.0 if damage.max() > 0 else float('inf')
     prefix = pathlib.Path(prefix)
     return [
-        plot_stress(model.tool, model.mesh, vm[peak], _suffixed(prefix, 'stress'), at_peak, '%s: von Mises at t = %.2f s' % (label, history.time[peak])),
-        plot_damage(model.tool, model.mesh, damage, _suffixed(prefix, 'damage'), everything, '%s: damage per execution' % label),
-        plot_rul(model.tool, model.mesh, damage, _suffixed(prefix, 'rul'), everything, '%s: RUL %.3g executions' % (label, rul)),
+        plot_stress(model.tool, model.mesh, vm[peak], _suffixed(prefix, 'stress'), at_peak,
+                    '%s: von Mises at t = %.2f s' % (label, history.time[peak])),
+        plot_damage(model.tool, model.mesh, damage, _suffixed(prefix, 'damage'), everything,
+                    '%s: damage per execution' % label),
+        plot_rul(model.tool, model.mesh, damage, _suffixed(prefix, 'rul'), everything,
+                 '%s: RUL %.3g executions' % (label, rul)),
     ]
