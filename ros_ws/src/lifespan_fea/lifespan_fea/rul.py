@@ -174,7 +174,11 @@ class ToolModel:
         touched = np.unique(nodes[live])
         gain = self.basis.node_gain(touched)
         pos = np.searchsorted(touched, np.where(keys >= 0, keys, touched[0]))
-        qmax = np.where((keys >= 0)[..., None], gain[pos], 0.0).max(axis=1)
+        qmax = np.zeros((len(keys), n_e))
+        for slot in range(keys.shape[1]):
+            valid = keys[:, slot] >= 0
+            if valid.any():
+                qmax[valid] = np.maximum(qmax[valid], gain[pos[valid, slot]])
         fxy = history.force[:, :2]
         fmag = np.hypot(fxy[:, 0], fxy[:, 1])
         alpha = fmag * np.abs(w).sum(axis=1)
