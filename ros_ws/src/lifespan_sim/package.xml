@@ -14,6 +14,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- from pip (no rosdep keys): pybullet, gymnasium -->
 
   <test_depend>python3-pytest</test_depend>
 

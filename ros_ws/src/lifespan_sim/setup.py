@@ -14,7 +14,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='Lifespan tools maintainers',
     maintainer_email='maintainers@lifespan-tools.invalid',
     description=(

@@ -1,0 +1,275 @@
+"""
+Object-Moving (paper: "Object-Moving Task"): push a 2 kg cylinder into a goal zone.
+
+The tool plate is horizontal at the cylinder's mid-height (flange pointing down), so the
+push forces lie in the plate's plane. The end-effector (the tool frame) moves in the XY
+plane at a fixed height: each action is a bounded XY displacement of the Cartesian target,
+followed through inverse kinematics and joint position control during the control period.
+
+- action (2,): displacement in [-1, 1]^2, times ``max_step_m``;
+- observation (4,): ee - object (x, y) and object - goal (x, y), m;
+- reward: -(d_x + d_y + alpha_dis * d_ee) (paper eq. PD_TASK_reward);
+- success (terminated): the object's centre inside the goal zone; T = 20 steps.
+
+Every physics substep the tool's contacts are recorded in the tool frame (the FEA's input)
+and returned in ``info['loads']`` (one ``{'time', 'points', 'forces'}`` per substep); so is
+the flange wrench of the step (``info['ee_wrench']``, fx fy fz mx my mz).
+"""
+
+from dataclasses import dataclass, field
+import math
+from typing import Optional, Tuple
+
+import gymnasium as gym
+from lifespan_fea.history import LoadHistory
+from lifespan_fea.tool import load_tool
+from lifespan_sim.robot import UR5eWithTool
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """
+    Per-episode domain randomization ranges (uniform), as in the paper.
+
+    :param tool_friction: tool surface friction coefficient (smoothness of the print).
+    :param floor_friction: carpet friction coefficient against the object.
+    :param object_mass_kg: mass of the cylinder.
+    """
+
+    tool_friction: Tuple[float, float] = (0.2, 0.4)
+    floor_friction: Tuple[float, float] = (0.4, 0.6)
+    object_mass_kg: Tuple[float, float] = (1.8, 2.2)
+
+    def __post_init__(self):
+        for name in ('tool_friction', 'floor_friction', 'object_mass_kg'):
+            lo, hi = getattr(self, name)
+            if not (0 <= lo <= hi < math.inf):
+                raise ValueError('%s must be a range (lo, hi) with 0 <= lo <= hi' % name)
+
+
+FIXED = Randomization((0.3, 0.3), (0.5, 0.5), (2.0, 2.0))
+
+
+@dataclass(frozen=True)
+class ObjectMovingConfig:
+    """Scene and control parameters (SI units)."""
+
+    tool: str = 'tool1'
+    control_period_s: float = 0.25
+    physics_hz: float = 240.0
+    max_episode_steps: int = 20
+    max_step_m: float = 0.03
+    alpha_dis: float = 0.5
+    object_radius_m: float = 0.06
+    object_height_m: float = 0.10
+    goal_xy_m: Tuple[float, float] = (0.62, 0.12)
+    goal_radius_m: float = 0.05
+    object_start_low_m: Tuple[float, float] = (0.42, -0.03)
+    object_start_high_m: Tuple[float, float] = (0.46, 0.03)
+    ee_start_xy_m: Tuple[float, float] = (0.16, 0.0)
+    workspace_low_m: Tuple[float, float] = (0.10, -0.35)
+    workspace_high_m: Tuple[float, float] = (0.75, 0.35)
+    obstacles: Tuple[Tuple[float, float, float, float], ...] = ((0.52, -0.16, 0.05, 0.05),)
+    randomization: Randomization = field(default_factory=Randomization)
+
+    def __post_init__(self):
+        if not (0.01 <= self.control_period_s <= 2.0):
+            raise ValueError('control_period_s must lie in [0.01, 2] s')
+        if not (60.0 <= self.physics_hz <= 2000.0):
+            raise ValueError('physics_hz must lie in [60, 2000] Hz')
+        if self.substeps < 1:
+            raise ValueError('control_period_s * physics_hz must be >= 1')
+        if not (1 <= self.max_episode_steps <= 10_000) or not (0 < self.max_step_m <= 0.2):
+            raise ValueError('max_episode_steps in [1, 1e4] and max_step_m in (0, 0.2] m')
+
+    @property
+    def substeps(self) -> int:
+        """Return the number of physics substeps per control period."""
+        return int(round(self.control_period_s * self.physics_hz))
+
+
+class ObjectMovingEnv(gym.Env):
+    """The Object-Moving task as a gymnasium environment (see the module docstring)."""
+
+    metadata = {'render_modes': ['rgb_array'], 'render_fps': 4}
+    #: Inverse-kinematics way-points per control period.
+    waypoints = 4
+
+    def __init__(self, config: ObjectMovingConfig = ObjectMovingConfig(),
+                 render_mode: Optional[str] = None):
+        self.config = config
+        self.render_mode = render_mode
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        c = self.client
+        c.setGravity(0.0, 0.0, -9.81)
+        c.setTimeStep(1.0 / config.physics_hz)
+        self.floor = c.createMultiBody(0, c.createCollisionShape(c.GEOM_PLANE))
+        self.tool = load_tool(config.tool)
+        self.robot = UR5eWithTool(c, self.tool)
+        h, r = config.object_height_m, config.object_radius_m
+        self.object = c.createMultiBody(
+            2.0, c.createCollisionShape(c.GEOM_CYLINDER, radius=r, height=h),
+            c.createVisualShape(c.GEOM_CYLINDER, radius=r, length=h,
+                                rgbaColor=[0.1, 0.3, 0.8, 1]),
+            basePosition=[0.45, 0.0, h / 2])
+        c.changeDynamics(self.object, -1, lateralFriction=1.0, rollingFriction=0.0,
+                         spinningFriction=0.0)
+        for x, y, hx, hy in config.obstacles:
+            c.createMultiBody(0, c.createCollisionShape(c.GEOM_BOX, halfExtents=[hx, hy, 0.06]),
+                              c.createVisualShape(c.GEOM_BOX, halfExtents=[hx, hy, 0.06],
+                                                  rgbaColor=[0.4, 0.4, 0.4, 1]),
+                              basePosition=[x, y, 0.06])
+        c.createMultiBody(0, -1, c.createVisualShape(
+            c.GEOM_CYLINDER, radius=config.goal_radius_m, length=0.002,
+            rgbaColor=[0.1, 0.8, 0.2, 0.6]), basePosition=[*config.goal_xy_m, 0.001])
+        self.plate_z = h / 2
+        start = [*config.ee_start_xy_m, self.plate_z]
+        q = self.robot.ik(start, rest=[0.0, -1.8, -2.1, 2.4, -1.57, 0.0])
+        for _ in range(3):
+            q = self.robot.ik(start, rest=list(q))
+        self.robot.reset_joints(q)
+        self._q0 = q
+        self._state = c.saveState()
+        self._target = np.array(config.ee_start_xy_m, dtype=float)
+        self._steps = 0
+        self._time = 0.0
+        self._done = True
+        self.goal = np.array(config.goal_xy_m, dtype=float)
+        self.history: list = []
+        self.params: dict = {}
+
+    # -- gymnasium API ------------------------------------------------------------------
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        """Restore the saved scene (no reload), randomize, and place the object."""
+        super().reset(seed=seed)
+        c, cfg, rng = self.client, self.config, self.np_random
+        # restoreState does not clear Bullet's persistent contact manifolds, which carry
+        # warm-start data from the last episode: lift the object clear of everything for
+        # one substep so they are dropped, then restore again. Equal seeds then give equal
+        # trajectories whatever ran before.
+        c.restoreState(self._state)
+        c.resetBasePositionAndOrientation(self.object, [0.0, 0.0, 10.0], [0, 0, 0, 1])
+        c.stepSimulation()
+        c.restoreState(self._state)
+        dr = cfg.randomization
+        self.params = {
+            'tool_friction': float(rng.uniform(*dr.tool_friction)),
+            'floor_friction': float(rng.uniform(*dr.floor_friction)),
+            'object_mass_kg': float(rng.uniform(*dr.object_mass_kg)),
+        }
+        self.robot.set_tool_friction(self.params['tool_friction'])
+        c.changeDynamics(self.floor, -1, lateralFriction=self.params['floor_friction'])
+        c.changeDynamics(self.object, -1, mass=self.params['object_mass_kg'])
+        xy = rng.uniform(cfg.object_start_low_m, cfg.object_start_high_m)
+        c.resetBasePositionAndOrientation(self.object, [xy[0], xy[1], cfg.object_height_m / 2],
+                                          [0, 0, 0, 1])
+        c.resetBaseVelocity(self.object, [0, 0, 0], [0, 0, 0])
+        self.robot.reset_joints(self._q0)
+        self._target = np.array(cfg.ee_start_xy_m, dtype=float)
+        self._steps, self._time, self._done = 0, 0.0, False
+        self.history = []
+        return self._obs(), {'params': dict(self.params)}
+
+    def step(self, action):
+        """Move the target by the action, simulate one control period, record contacts."""
+        if self._done:
+            raise RuntimeError('step() after the episode ended: call reset()')
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise ValueError('action must be 2 finite numbers, got %r' % (action,))
+        a = np.clip(a, -1.0, 1.0)
+        cfg, c = self.config, self.client
+        start = self._target.copy()
+        self._target = np.clip(start + a * cfg.max_step_m, cfg.workspace_low_m,
+                               cfg.workspace_high_m)
+        loads, wrenches = [], []
+        # Inverse kinematics at a few way-points of the straight Cartesian segment, joint
+        # targets interpolated between them (IK at every substep would cost most of the
+        # step for a 3 cm move).
+        q_prev = self.robot.joint_positions()
+        n_way = max(1, min(cfg.substeps, self.waypoints))
+        way = [q_prev]
+        for w in range(1, n_way + 1):
+            xy = start + (w / n_way) * (self._target - start)
+            way.append(self.robot.ik([xy[0], xy[1], self.plate_z], rest=list(way[-1])))
+        for k in range(cfg.substeps):
+            pos = (k + 1) / cfg.substeps * n_way
+            i = min(int(pos), n_way - 1)
+            q = way[i] + (pos - i) * (way[i + 1] - way[i])
+            self.robot.hold(q)
+            c.stepSimulation()
+            self._time += 1.0 / cfg.physics_hz
+            loads.append(self.robot.contacts(self._time))
+            wrenches.append(self.robot.flange_wrench())
+        self.history.extend(loads)
+        self._steps += 1
+        obs = self._obs()
+        d_goal = np.abs(obs[2:])
+        d_ee = float(np.linalg.norm(obs[:2]))
+        reward = -float(d_goal[0] + d_goal[1] + cfg.alpha_dis * d_ee)
+        success = bool(np.linalg.norm(obs[2:]) <= cfg.goal_radius_m)
+        terminated = success
+        truncated = (not terminated) and self._steps >= cfg.max_episode_steps
+        self._done = terminated or truncated
+        # The joint F/T sensor spikes on contact impacts (bullet3#4486): report the median.
+        wrench = np.median(np.asarray(wrenches), axis=0)
+        info = {'loads': [s.as_dict() for s in loads], 'ee_wrench': wrench,
+                'task_success': success, 'params': dict(self.params)}
+        return obs, reward, terminated, truncated, info
+
+    def render(self):
+        """Return an RGB image of the scene from the side (headless TinyRenderer)."""
+        if self.render_mode != 'rgb_array':
+            return None
+        c = self.client
+        view = c.computeViewMatrix([0.2, -0.9, 0.9], [0.45, 0.0, 0.05], [0, 0, 1])
+        proj = c.computeProjectionMatrixFOV(50, 4 / 3, 0.05, 5.0)
+        w, h, rgb, _, _ = c.getCameraImage(320, 240, view, proj,
+                                           renderer=c.ER_TINY_RENDERER)
+        return np.asarray(rgb, dtype=np.uint8).reshape(h, w, 4)[:, :, :3]
+
+    def close(self):
+        """Disconnect (safe to call twice)."""
+        if getattr(self, 'client', None) is not None:
+            self.robot.close()
+            self.client.disconnect()
+            self.client = None
+
+    # -- helpers ------------------------------------------------------------------------
+    def object_xy(self) -> np.ndarray:
+        """Return the object centre (x, y), m."""
+        return np.array(self.client.getBasePositionAndOrientation(self.object)[0][:2])
+
+    def ee_xy(self) -> np.ndarray:
+        """Return the tool-frame origin (x, y), m."""
+        return self.robot.tool_pose()[0][:2]
+
+    def _obs(self) -> np.ndarray:
+        obj = self.object_xy()
+        return np.concatenate([self.ee_xy() - obj, obj - self.goal]).astype(np.float32)
+
+    def load_history(self) -> LoadHistory:
+        """Return the episode's contact loads so far, as the FEA's input."""
+        return samples_to_history(self.history)
+
+
+def samples_to_history(samples) -> LoadHistory:
+    """List of :class:`ContactSample` -> :class:`LoadHistory` (one sample per substep)."""
+    time = [s.time for s in samples]
+    counts = [len(s.points) for s in samples]
+    sample = np.repeat(np.arange(len(samples)), counts)
+    point = np.vstack([s.points for s in samples]) if samples else np.zeros((0, 3))
+    force = np.vstack([s.forces for s in samples]) if samples else np.zeros((0, 3))
+    return LoadHistory.from_arrays(time, sample, point, force)
+
+
+def make_env(render_mode: Optional[str] = None, **kwargs) -> ObjectMovingEnv:
+    """Entry point of ``lifespan/ObjectMoving-v0``: keyword arguments set the config."""
+    if isinstance(kwargs.get('randomization'), dict):
+        kwargs['randomization'] = Randomization(**kwargs['randomization'])
+    return ObjectMovingEnv(ObjectMovingConfig(**kwargs), render_mode=render_mode)

@@ -1,0 +1,143 @@
+"""
+The UR5e with a tool on its flange, in a BulletClient that the caller owns.
+
+The tool hangs below the flange on a rigid holder (``holder_m`` along the flange's z), its
+plate normal to the flange axis; with the flange pointing down the plate is horizontal and
+the contact forces of a push lie in its plane, as the plane-stress FEA needs. The robot is
+driven by Cartesian targets for the tool frame (inverse kinematics, then joint position
+control with UR's torque limits).
+"""
+
+import pathlib
+import tempfile
+from typing import Optional, Sequence, Tuple
+
+from lifespan_fea.tool import Tool
+from lifespan_sim.contacts import ContactSample, tool_contacts
+from lifespan_sim.tool_body import tool_links
+from lifespan_sim.ur5e import EFFORT_NM, JOINTS, urdf as ur5e_urdf
+import numpy as np
+
+# Flange pointing down (z = -world z), tool +y along world +x: columns are the tool axes.
+DOWN_FORWARD = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+def rotation_to_quaternion(r: np.ndarray) -> Tuple[float, float, float, float]:
+    """Return the (x, y, z, w) quaternion of a rotation matrix."""
+    m = np.asarray(r, dtype=float)
+    w = np.sqrt(max(0.0, 1.0 + m[0, 0] + m[1, 1] + m[2, 2])) / 2.0
+    x = np.sqrt(max(0.0, 1.0 + m[0, 0] - m[1, 1] - m[2, 2])) / 2.0
+    y = np.sqrt(max(0.0, 1.0 - m[0, 0] + m[1, 1] - m[2, 2])) / 2.0
+    z = np.sqrt(max(0.0, 1.0 - m[0, 0] - m[1, 1] + m[2, 2])) / 2.0
+    x = np.copysign(x, m[2, 1] - m[1, 2])
+    y = np.copysign(y, m[0, 2] - m[2, 0])
+    z = np.copysign(z, m[1, 0] - m[0, 1])
+    return float(x), float(y), float(z), float(w)
+
+
+def robot_urdf(tool: Tool, folder: pathlib.Path, holder_m: float) -> str:
+    """UR5e URDF with the tool holder and the tool's regions fixed to the flange."""
+    holder = ('  <link name="tool_mount">\n'
+              '    <inertial><mass value="0.05"/><inertia ixx="1e-5" ixy="0" ixz="0" '
+              'iyy="1e-5" iyz="0" izz="1e-5"/></inertial>\n'
+              '    <visual><origin xyz="0 0 %.6g"/><geometry><cylinder radius="0.01" '
+              'length="%.6g"/></geometry></visual>\n'
+              '  </link>\n'
+              '  <joint name="tool_mount_joint" type="fixed">\n'
+              '    <parent link="flange"/><child link="tool_mount"/>\n'
+              '    <origin xyz="0 0 %.6g" rpy="0 0 0"/>\n'
+              '  </joint>\n' % (-holder_m / 2, holder_m, holder_m))
+    return ur5e_urdf().replace('</robot>', holder + tool_links(tool, folder) + '</robot>')
+
+
+class UR5eWithTool:
+    """
+    Robot and tool loaded into ``client`` (a pybullet BulletClient).
+
+    :param client: the simulator connection (owned by the caller).
+    :param tool: the validated tool.
+    :param holder_m: length of the holder between flange and tool plate, m.
+    :param base_position: robot base position in the world, m.
+    """
+
+    def __init__(self, client, tool: Tool, holder_m: float = 0.15,
+                 base_position: Sequence[float] = (0.0, 0.0, 0.0),
+                 folder: Optional[pathlib.Path] = None):
+        self.client = client
+        self.tool = tool
+        self._tmp = None
+        if folder is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix='lifespan_sim_')
+            folder = pathlib.Path(self._tmp.name)
+        path = folder / 'ur5e_with_tool.urdf'
+        path.write_text(robot_urdf(tool, folder, holder_m))
+        self.body = client.loadURDF(str(path), basePosition=list(base_position),
+                                    useFixedBase=True,
+                                    flags=client.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS)
+        names = [client.getJointInfo(self.body, j)[1].decode()
+                 for j in range(client.getNumJoints(self.body))]
+        self.joints = [names.index(n) for n in JOINTS]
+        self.ft_joint = names.index('flange_ft_joint')
+        self.mount_link = names.index('tool_mount_joint')
+        self.tool_links = [j for j, n in enumerate(names) if n.startswith('tool_region_')]
+        client.enableJointForceTorqueSensor(self.body, self.ft_joint, True)
+        lower = [client.getJointInfo(self.body, j)[8] for j in self.joints]
+        upper = [client.getJointInfo(self.body, j)[9] for j in self.joints]
+        self._limits = (lower, upper)
+
+    def set_tool_friction(self, mu: float) -> None:
+        """Set the lateral friction coefficient of every tool region."""
+        for link in self.tool_links:
+            self.client.changeDynamics(self.body, link, lateralFriction=float(mu))
+
+    def reset_joints(self, q: Sequence[float]) -> None:
+        """Teleport the joints (and hold them there)."""
+        for j, qi in zip(self.joints, q):
+            self.client.resetJointState(self.body, j, float(qi))
+        self.hold(q)
+
+    def hold(self, q: Sequence[float]) -> None:
+        """Position-control the joints to ``q`` with UR's torque limits."""
+        self.client.setJointMotorControlArray(
+            self.body, self.joints, self.client.POSITION_CONTROL, targetPositions=list(q),
+            forces=list(EFFORT_NM), positionGains=[0.3] * 6, velocityGains=[1.0] * 6)
+
+    def joint_positions(self) -> np.ndarray:
+        """Return the current joint angles, rad."""
+        return np.array([s[0] for s in self.client.getJointStates(self.body, self.joints)])
+
+    def ik(self, position: Sequence[float], rotation: np.ndarray = DOWN_FORWARD,
+           rest: Optional[Sequence[float]] = None) -> np.ndarray:
+        """Solve for joint angles that put the tool frame at ``position``, ``rotation``."""
+        kwargs = {}
+        if rest is not None:
+            kwargs = {'lowerLimits': self._limits[0], 'upperLimits': self._limits[1],
+                      'jointRanges': [u - lo for lo, u in zip(*self._limits)],
+                      'restPoses': list(rest)}
+        q = self.client.calculateInverseKinematics(
+            self.body, self.mount_link, list(position), rotation_to_quaternion(rotation),
+            maxNumIterations=200, residualThreshold=1e-6, **kwargs)
+        return np.asarray(q[:6])
+
+    def tool_pose(self) -> Tuple[np.ndarray, np.ndarray]:
+        """Return the world position (3,) and rotation (3, 3) of the tool frame."""
+        state = self.client.getLinkState(self.body, self.mount_link,
+                                         computeForwardKinematics=True)
+        rot = np.array(self.client.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+        return np.array(state[4]), rot
+
+    def contacts(self, time: float) -> ContactSample:
+        """Return every contact on the tool now, in the tool frame."""
+        pos, rot = self.tool_pose()
+        return tool_contacts(self.client.getContactPoints(bodyA=self.body), self.tool_links,
+                             pos, rot, time)
+
+    def flange_wrench(self) -> np.ndarray:
+        """Return the reaction wrench (fx, fy, fz, mx, my, mz) at the flange joint (raw)."""
+        return np.array(self.client.getJointState(self.body, self.ft_joint)[2])
+
+    def close(self) -> None:
+        """Remove the temporary URDF and meshes."""
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None

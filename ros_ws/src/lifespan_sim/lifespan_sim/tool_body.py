@@ -1,0 +1,65 @@
+"""
+The tool as simulated bodies, built from the same tool YAML the FEA reads.
+
+Every convex region becomes a convex mesh (its polygon extruded by its thickness, centred
+on the plate's mid-plane) in the tool frame of DESIGN.md: origin at the centre of the
+mount, the plate in x-y, z normal to it. The meshes are written as OBJ files and added to
+the robot URDF as links fixed to the flange, so that robot and tool are one multibody and
+the flange joint's force/torque sensor measures the tool's wrench.
+"""
+
+import pathlib
+from typing import List
+
+from lifespan_fea.tool import Tool
+import numpy as np
+
+
+def region_obj(polygon, thickness_m: float) -> str:
+    """OBJ text of a convex polygon (tool frame, m) extruded to +-thickness/2 in z."""
+    pts = np.asarray(polygon, dtype=float)
+    n = len(pts)
+    half = 0.5 * thickness_m
+    lines = ['v %.9g %.9g %.9g' % (x, y, z) for z in (-half, half) for x, y in pts]
+    faces = ['f ' + ' '.join(str(i + 1) for i in reversed(range(n))),
+             'f ' + ' '.join(str(n + i + 1) for i in range(n))]
+    for i in range(n):
+        j = (i + 1) % n
+        faces.append('f %d %d %d %d' % (i + 1, j + 1, n + j + 1, n + i + 1))
+    return '\n'.join(lines + faces) + '\n'
+
+
+def tool_links(tool: Tool, folder: pathlib.Path, parent: str = 'tool_mount',
+               rgba: str = '0.85 0.45 0.1 1') -> str:
+    """
+    URDF links and fixed joints of the tool's regions, meshes written to ``folder``.
+
+    Link ``tool_region_<i>`` has its frame at the tool frame; masses come from the
+    material density and each region's area and thickness.
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    density = tool.material.density_kg_m3
+    parts: List[str] = []
+    for i, region in enumerate(tool.regions):
+        obj = folder / ('%s_region_%d.obj' % (tool.name, i))
+        obj.write_text(region_obj(region.polygon, region.thickness_m))
+        pts = np.asarray(region.polygon)
+        x, y = pts[:, 0], pts[:, 1]
+        area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+        mass = max(density * area * region.thickness_m, 1e-4)
+        cx, cy = float(x.mean()), float(y.mean())
+        inertia = mass * 1e-4
+        mesh = '<geometry><mesh filename="%s" scale="1 1 1"/></geometry>' % obj
+        parts.append(
+            '  <link name="tool_region_%d">\n'
+            '    <inertial><origin xyz="%.6g %.6g 0"/><mass value="%.6g"/>'
+            '<inertia ixx="%.3g" ixy="0" ixz="0" iyy="%.3g" iyz="0" izz="%.3g"/></inertial>\n'
+            '    <visual>%s<material name="tool"><color rgba="%s"/></material></visual>\n'
+            '    <collision>%s</collision>\n'
+            '  </link>\n'
+            '  <joint name="tool_region_%d_joint" type="fixed">\n'
+            '    <parent link="%s"/><child link="tool_region_%d"/>\n'
+            '    <origin xyz="0 0 0" rpy="0 0 0"/>\n'
+            '  </joint>\n' % (i, cx, cy, mass, inertia, inertia, inertia, mesh, rgba, mesh,
+                              i, parent, i))
+    return ''.join(parts)

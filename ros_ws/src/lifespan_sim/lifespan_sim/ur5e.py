@@ -1,0 +1,131 @@
+"""
+A UR5e URDF written from Universal Robots' published DH parameters.
+
+Standard DH (UR5e): d1 0.1625, a2 -0.425, a3 -0.3922, d4 0.1333, d5 0.0997, d6 0.0996 m,
+alpha = (pi/2, 0, 0, pi/2, -pi/2, 0). The chain is T = prod_i Rz(q_i) M_i with
+M_i = Tz(d_i) Tx(a_i) Rx(alpha_i): joint i has axis z and, as its origin, the fixed M of
+the row before it, and a fixed joint M_6 leads to the flange. Joint limits, speeds and
+torques are UR's (all joints +-2 pi, the elbow +-pi; 180 deg/s; 150 / 28 N m); link masses
+are UR's published ones; collision shapes are simple cylinders along each link. The joint
+between ``wrist_3_link`` and ``flange`` carries the force/torque sensor.
+"""
+
+import math
+from typing import List, Sequence, Tuple
+
+import numpy as np
+
+D = (0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996)
+A = (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0)
+ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
+MASS_KG = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)
+LIMIT_RAD = (2 * math.pi, 2 * math.pi, math.pi, 2 * math.pi, 2 * math.pi, 2 * math.pi)
+VELOCITY_RAD_S = (math.pi,) * 6
+EFFORT_NM = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
+JOINTS = ('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
+          'wrist_2_joint', 'wrist_3_joint')
+LINKS = ('shoulder_link', 'upper_arm_link', 'forearm_link', 'wrist_1_link', 'wrist_2_link',
+         'wrist_3_link')
+LINK_RADIUS_M = (0.06, 0.054, 0.043, 0.04, 0.04, 0.035)
+
+
+def dh_matrix(i: int, q: float) -> np.ndarray:
+    """Homogeneous transform of DH row i at joint angle q: Rz(q) Tz(d) Tx(a) Rx(alpha)."""
+    ct, st = math.cos(q), math.sin(q)
+    ca, sa = math.cos(ALPHA[i]), math.sin(ALPHA[i])
+    return np.array([[ct, -st * ca, st * sa, A[i] * ct],
+                     [st, ct * ca, -ct * sa, A[i] * st],
+                     [0.0, sa, ca, D[i]],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+def forward_kinematics(q: Sequence[float]) -> np.ndarray:
+    """Base-to-flange transform (4x4) by the DH table: the reference the URDF must match."""
+    t = np.eye(4)
+    for i, qi in enumerate(q):
+        t = t @ dh_matrix(i, qi)
+    return t
+
+
+def _rpy(r: np.ndarray) -> Tuple[float, float, float]:
+    """Return the URDF roll-pitch-yaw (fixed axes x, y, z) of a rotation matrix."""
+    pitch = math.asin(-max(-1.0, min(1.0, r[2, 0])))
+    if abs(math.cos(pitch)) > 1e-9:
+        roll = math.atan2(r[2, 1], r[2, 2])
+        yaw = math.atan2(r[1, 0], r[0, 0])
+    else:
+        roll, yaw = math.atan2(-r[1, 2], r[1, 1]), 0.0
+    return roll, pitch, yaw
+
+
+def _origin(t: np.ndarray) -> str:
+    xyz = ' '.join('%.9g' % v for v in t[:3, 3])
+    rpy = ' '.join('%.9g' % v for v in _rpy(t[:3, :3]))
+    return '<origin xyz="%s" rpy="%s"/>' % (xyz, rpy)
+
+
+def _fixed(i: int) -> np.ndarray:
+    """Return M_i = Tz(d_i) Tx(a_i) Rx(alpha_i), the DH row at q = 0."""
+    return dh_matrix(i, 0.0)
+
+
+def _link(name: str, mass: float, length_vec: np.ndarray, radius: float) -> str:
+    """Write a link with a cylinder from its origin along ``length_vec`` (own frame)."""
+    length = float(np.linalg.norm(length_vec))
+    if length < 1e-6:
+        length_vec, length = np.array([0.0, 0.0, 2 * radius]), 2 * radius
+    z = length_vec / length
+    # Rotation taking the cylinder's z axis onto the link direction.
+    axis = np.cross([0.0, 0.0, 1.0], z)
+    s, c = float(np.linalg.norm(axis)), float(z[2])
+    if s < 1e-9:
+        rot = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    else:
+        k = axis / s
+        kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        rot = np.eye(3) + s * kx + (1 - c) * kx @ kx
+    t = np.eye(4)
+    t[:3, :3] = rot
+    t[:3, 3] = 0.5 * length_vec
+    inertia = mass * (3 * radius ** 2 + length ** 2) / 12.0
+    geom = '<geometry><cylinder radius="%.4g" length="%.6g"/></geometry>' % (radius, length)
+    return ('  <link name="%s">\n'
+            '    <inertial>%s<mass value="%.6g"/>'
+            '<inertia ixx="%.6g" ixy="0" ixz="0" iyy="%.6g" iyz="0" izz="%.6g"/></inertial>\n'
+            '    <visual>%s%s</visual>\n'
+            '    <collision>%s%s</collision>\n'
+            '  </link>\n' % (name, _origin(t), mass, inertia, inertia,
+                             0.5 * mass * radius ** 2, _origin(t), geom, _origin(t), geom))
+
+
+def urdf() -> str:
+    """Return the UR5e URDF text (``base_link`` at the base, ``flange`` at the flange)."""
+    parts: List[str] = ['<?xml version="1.0"?>\n<robot name="ur5e">\n',
+                        '  <link name="base_link">\n'
+                        '    <inertial><origin xyz="0 0 0.04"/><mass value="4.0"/>'
+                        '<inertia ixx="0.0061" ixy="0" ixz="0" iyy="0.0061" iyz="0" '
+                        'izz="0.0072"/></inertial>\n'
+                        '    <collision><origin xyz="0 0 0.04"/><geometry>'
+                        '<cylinder radius="0.075" length="0.08"/></geometry></collision>\n'
+                        '  </link>\n']
+    parent = 'base_link'
+    for i in range(6):
+        # Link i's geometry runs from its joint to the next joint's origin (M_i).
+        parts.append(_link(LINKS[i], MASS_KG[i], _fixed(i)[:3, 3], LINK_RADIUS_M[i]))
+        origin = np.eye(4) if i == 0 else _fixed(i - 1)
+        parts.append('  <joint name="%s" type="revolute">\n'
+                     '    <parent link="%s"/><child link="%s"/>\n'
+                     '    %s\n    <axis xyz="0 0 1"/>\n'
+                     '    <limit lower="%.9g" upper="%.9g" velocity="%.9g" effort="%.9g"/>\n'
+                     '  </joint>\n' % (JOINTS[i], parent, LINKS[i], _origin(origin),
+                                       -LIMIT_RAD[i], LIMIT_RAD[i], VELOCITY_RAD_S[i],
+                                       EFFORT_NM[i]))
+        parent = LINKS[i]
+    parts.append('  <link name="flange">\n'
+                 '    <inertial><mass value="0.01"/><inertia ixx="1e-6" ixy="0" ixz="0" '
+                 'iyy="1e-6" iyz="0" izz="1e-6"/></inertial>\n  </link>\n')
+    parts.append('  <joint name="flange_ft_joint" type="fixed">\n'
+                 '    <parent link="wrist_3_link"/><child link="flange"/>\n    %s\n'
+                 '  </joint>\n' % _origin(_fixed(5)))
+    parts.append('</robot>\n')
+    return ''.join(parts)

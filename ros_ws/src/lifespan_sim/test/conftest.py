@@ -1,0 +1,9 @@
+"""Fixtures of the lifespan_sim tests."""
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261214)

@@ -1,0 +1,136 @@
+"""Object-Moving in pybullet: kinematics, gymnasium API, determinism and contact loads."""
+
+import math
+
+import gymnasium as gym
+from gymnasium.utils.env_checker import check_env
+from lifespan_fea.tool import load_tool
+from lifespan_sim.object_moving import FIXED, ObjectMovingConfig, ObjectMovingEnv
+from lifespan_sim.ur5e import forward_kinematics, JOINTS, urdf
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+import pytest
+
+
+def test_urdf_matches_the_dh_table(tmp_path, rng):
+    path = tmp_path / 'ur5e.urdf'
+    path.write_text(urdf())
+    c = BulletClient(connection_mode=pybullet.DIRECT)
+    try:
+        body = c.loadURDF(str(path), useFixedBase=True)
+        names = [c.getJointInfo(body, j)[1].decode() for j in range(c.getNumJoints(body))]
+        joints = [names.index(n) for n in JOINTS]
+        flange = names.index('flange_ft_joint')
+        for _ in range(50):
+            q = rng.uniform(-math.pi, math.pi, 6)
+            for j, qi in zip(joints, q):
+                c.resetJointState(body, j, qi)
+            state = c.getLinkState(body, flange, computeForwardKinematics=True)
+            rot = np.array(c.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+            ref = forward_kinematics(q)
+            assert np.allclose(state[4], ref[:3, 3], atol=1e-6)
+            assert np.allclose(rot, ref[:3, :3], atol=1e-6)
+        # Reach at the published straight-arm pose: |a2| + |a3| + ... along x.
+        assert forward_kinematics(np.zeros(6))[0, 3] == pytest.approx(-0.8172, abs=1e-4)
+    finally:
+        c.disconnect()
+
+
+@pytest.fixture
+def env():
+    e = ObjectMovingEnv(ObjectMovingConfig(randomization=FIXED))
+    yield e
+    e.close()
+
+
+def test_gymnasium_check_env():
+    e = ObjectMovingEnv()
+    try:
+        check_env(e, skip_render_check=True)
+    finally:
+        e.close()
+
+
+def test_registered_id_and_double_close():
+    e = gym.make('lifespan/ObjectMoving-v0', tool='tool2')
+    e.reset(seed=1)
+    e.step(e.action_space.sample())
+    e.close()
+    e.close()
+
+
+def test_same_seed_same_trajectory():
+    runs = []
+    for _ in range(2):
+        e = ObjectMovingEnv()
+        try:
+            obs, info = e.reset(seed=123)
+            traj = [obs]
+            for k in range(6):
+                obs, *_ = e.step([1.0, 0.3 * (-1) ** k])
+                traj.append(obs)
+            runs.append((np.array(traj), info['params'], e.load_history()))
+        finally:
+            e.close()
+    assert np.array_equal(runs[0][0], runs[1][0]) and runs[0][1] == runs[1][1]
+    assert np.array_equal(runs[0][2].force, runs[1][2].force)
+
+
+def test_straight_push_against_sliding_friction(env):
+    """Pushing the 2 kg cylinder at constant speed: force ~ mu m g, on the front face."""
+    env.reset(seed=0)
+    forces, points = [], []
+    for step in range(12):
+        _, _, _, _, info = env.step([1.0, 0.0])
+        if step >= 3:      # past the first contact, steady sliding
+            for s in info['loads']:
+                if len(s['points']):
+                    forces.append(s['forces'].sum(axis=0))
+                    points.append(s['points'])
+    mean = np.mean(forces, axis=0)
+    mu_m_g = FIXED.floor_friction[0] * FIXED.object_mass_kg[0] * 9.81
+    # In the tool frame the push is along -y (the object pushes back on the front face).
+    assert mean[1] == pytest.approx(-mu_m_g, rel=0.15)
+    assert abs(mean[0]) < 0.1 * mu_m_g
+    pts = np.vstack(points)
+    front = load_tool('tool1').solid.bounds[3]
+    assert np.all(np.abs(pts[:, 1] - front) < 0.003)
+    assert np.all(np.abs(pts[:, 2]) <= 0.5 * 0.006 + 1e-3)
+
+
+def test_bad_actions_and_stepping_after_the_end(env):
+    env.reset(seed=0)
+    with pytest.raises(ValueError):
+        env.step([math.nan, 0.0])
+    with pytest.raises(ValueError):
+        env.step([1.0, 0.0, 0.0])
+    for _ in range(env.config.max_episode_steps):
+        _, _, term, trunc, _ = env.step([0.0, 0.0])
+    assert trunc and not term
+    with pytest.raises(RuntimeError):
+        env.step([0.0, 0.0])
+
+
+def test_renders_headless():
+    e = ObjectMovingEnv(render_mode='rgb_array')
+    try:
+        e.reset(seed=0)
+        img = e.render()
+        assert img.shape == (240, 320, 3) and img.dtype == np.uint8 and img.std() > 5
+    finally:
+        e.close()
+
+
+def test_randomization_is_seeded_and_in_range():
+    e = ObjectMovingEnv()
+    try:
+        seen = [e.reset(seed=s)[1]['params'] for s in range(5)]
+    finally:
+        e.close()
+    dr = e.config.randomization
+    for p in seen:
+        assert dr.tool_friction[0] <= p['tool_friction'] <= dr.tool_friction[1]
+        assert dr.floor_friction[0] <= p['floor_friction'] <= dr.floor_friction[1]
+        assert dr.object_mass_kg[0] <= p['object_mass_kg'] <= dr.object_mass_kg[1]
+    assert len({p['object_mass_kg'] for p in seen}) == 5
