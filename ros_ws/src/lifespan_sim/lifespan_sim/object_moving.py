@@ -65,7 +65,7 @@ class ObjectMovingConfig:
     alpha_dis: float = 0.5
     object_radius_m: float = 0.06
     object_height_m: float = 0.10
-    goal_xy_m: Tuple[float, float] = (0.62, 0.12)
+    goal_xy_m: Tuple[float, float] = (0.64, 0.02)
     goal_radius_m: float = 0.05
     object_start_low_m: Tuple[float, float] = (0.42, -0.03)
     object_start_high_m: Tuple[float, float] = (0.46, 0.03)

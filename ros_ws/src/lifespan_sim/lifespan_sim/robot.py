@@ -71,9 +71,9 @@ class UR5eWithTool:
             folder = pathlib.Path(self._tmp.name)
         path = folder / 'ur5e_with_tool.urdf'
         path.write_text(robot_urdf(tool, folder, holder_m))
+        # No self-collision: the tool's regions overlap by design (their union is the tool).
         self.body = client.loadURDF(str(path), basePosition=list(base_position),
-                                    useFixedBase=True,
-                                    flags=client.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS)
+                                    useFixedBase=True)
         names = [client.getJointInfo(self.body, j)[1].decode()
                  for j in range(client.getNumJoints(self.body))]
         self.joints = [names.index(n) for n in JOINTS]
@@ -129,8 +129,9 @@ class UR5eWithTool:
     def contacts(self, time: float) -> ContactSample:
         """Return every contact on the tool now, in the tool frame."""
         pos, rot = self.tool_pose()
-        return tool_contacts(self.client.getContactPoints(bodyA=self.body), self.tool_links,
-                             pos, rot, time)
+        points = [c for c in self.client.getContactPoints(bodyA=self.body)
+                  if c[2] != self.body]
+        return tool_contacts(points, self.tool_links, pos, rot, time)
 
     def flange_wrench(self) -> np.ndarray:
         """Return the reaction wrench (fx, fy, fz, mx, my, mz) at the flange joint (raw)."""

@@ -82,8 +82,10 @@ def test_straight_push_against_sliding_friction(env):
     env.reset(seed=0)
     forces, points = [], []
     for step in range(12):
-        _, _, _, _, info = env.step([1.0, 0.0])
-        if step >= 3:      # past the first contact, steady sliding
+        _, _, terminated, _, info = env.step([1.0, 0.0])
+        if terminated:
+            break
+        if step >= 2:      # past the first contact, steady sliding
             for s in info['loads']:
                 if len(s['points']):
                     forces.append(s['forces'].sum(axis=0))
@@ -134,3 +136,26 @@ def test_randomization_is_seeded_and_in_range():
         assert dr.floor_friction[0] <= p['floor_friction'] <= dr.floor_friction[1]
         assert dr.object_mass_kg[0] <= p['object_mass_kg'] <= dr.object_mass_kg[1]
     assert len({p['object_mass_kg'] for p in seen}) == 5
+
+
+@pytest.fixture(scope='module')
+def fea_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp('fea-cache')
+
+
+def test_scripted_strategies_succeed_and_differ_in_rul(fea_cache):
+    """Each tool solves the task with every front-face strategy; lives differ >= 2x."""
+    from lifespan_fea.rul import ToolModel
+    from lifespan_sim.scripted import compare_offsets
+    ratios = {}
+    for tool_id in ('tool1', 'tool2', 'tool3', 'tool4'):
+        e = ObjectMovingEnv(ObjectMovingConfig(tool=tool_id))
+        try:
+            result = compare_offsets(e, ToolModel.from_id(tool_id, cache_dir=fea_cache))
+        finally:
+            e.close()
+        assert all(success for success, _, _ in result.values()), (tool_id, result)
+        ruls = [rul for _, _, rul in result.values()]
+        assert all(np.isfinite(ruls)) and min(ruls) > 0
+        ratios[tool_id] = max(ruls) / min(ruls)
+    assert max(ratios.values()) >= 2.0, ratios

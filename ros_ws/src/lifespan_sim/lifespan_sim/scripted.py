@@ -1,0 +1,61 @@
+"""
+Scripted reference strategies: the same task solved with different parts of the tool.
+
+Object-Moving: push the object to the goal with the front face, touching it at a chosen
+offset ``u`` along the face (tool x, m): near the strong side rod, in the middle, or near
+the weak one. A proportional law keeps the offset while the tool advances.
+"""
+
+from typing import Dict
+
+from lifespan_fea.rul import estimate_rul, ToolModel
+import numpy as np
+
+
+def push_at_offset(env, offset_m: float, seed: int = 0) -> Dict[str, object]:
+    """
+    Run one Object-Moving episode pushing with the front face at ``offset_m``.
+
+    Returns ``{'success', 'steps', 'history'}``; ``history`` is the FEA load history.
+    """
+    obs, _ = env.reset(seed=seed)
+    cfg = env.config
+    success, steps = False, 0
+    for steps in range(1, cfg.max_episode_steps + 1):
+        obj = env.object_xy()
+        ee = env.ee_xy()
+        goal = env.goal
+        # Tool x is world +y: the contact's tool x is (object y - ee y); steer to offset.
+        dy = (obj[1] - offset_m) - ee[1]
+        # Aim the object at the goal: correct the offset a little by the lateral error.
+        dy += 0.5 * (obj[1] - goal[1]) * -1.0
+        action = np.array([1.0, np.clip(dy / cfg.max_step_m, -1.0, 1.0)])
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated:
+            success = bool(info['task_success'])
+            break
+        if truncated:
+            break
+    return {'success': success, 'steps': steps, 'history': env.load_history()}
+
+
+def front_face(tool) -> tuple:
+    """(x_min, x_max) of the tool's front face (the outline at its largest y), tool frame."""
+    pts = np.asarray(tool.solid.exterior.coords)
+    top = pts[np.abs(pts[:, 1] - pts[:, 1].max()) < 1e-6]
+    return float(top[:, 0].min()), float(top[:, 0].max())
+
+
+def compare_offsets(env, model: ToolModel, fractions=(-0.7, 0.0, 0.7), seed: int = 0):
+    """
+    RUL of front-face pushes at fractions of the face's half-width from its centre.
+
+    Returns ``{offset_m: (success, steps, rul)}``.
+    """
+    lo, hi = front_face(model.tool)
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    out = {}
+    for u in (centre + f * half for f in fractions):
+        run = push_at_offset(env, u, seed)
+        out[u] = (run['success'], run['steps'], estimate_rul(model, run['history']).rul)
+    return out
