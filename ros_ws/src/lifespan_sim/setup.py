@@ -24,6 +24,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'sim_node = lifespan_sim.sim_node:main',
         ],
     },
 )

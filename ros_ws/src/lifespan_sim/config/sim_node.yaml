@@ -1,0 +1,15 @@
+# sim_node parameters (defaults). ros2 run lifespan_sim sim_node --ros-args --params-file <this file>
+sim_node:
+  ros__parameters:
+    task: object_moving       # door_opening is not built yet
+    tool: tool1               # built-in id or tool YAML path
+    seed: 0                   # the node's random stream (reset with seed < 0 continues it)
+    gui: false
+    control_period_s: 0.25
+    physics_hz: 240.0
+    tool_friction_min: 0.2
+    tool_friction_max: 0.4
+    floor_friction_min: 0.4
+    floor_friction_max: 0.6
+    object_mass_kg_min: 1.8
+    object_mass_kg_max: 2.2

@@ -1,0 +1,151 @@
+"""
+sim_node: the simulated robot behind the ``reset`` / ``step`` services.
+
+A thin adapter over :class:`~lifespan_sim.sim_service.SimService`: requests become core
+calls and replies become messages, every float converted explicitly. Each step publishes
+the flange wrench (``~/wrench``, frame ``flange``), the joint states (``~/joint_states``),
+the object pose (``~/object_pose``) and the step's tool loads (``~/tool_loads``).
+"""
+
+from geometry_msgs.msg import Point, PoseStamped, Vector3, Wrench, WrenchStamped
+from lifespan_interfaces.msg import LoadSample, LoadSamples, PointLoad
+from lifespan_interfaces.srv import ResetEpisode, StepEpisode
+from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv, Randomization
+from lifespan_sim.sim_service import SimService
+from lifespan_sim.ur5e import JOINTS
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+TASKS = ('object_moving',)
+
+
+def _range(lo: float, hi: float, text: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
+        FloatingPointRange(from_value=float(lo), to_value=float(hi))])
+
+
+def loads_to_msgs(samples):
+    """Convert ContactSample objects to LoadSample messages (tool frame, SI)."""
+    out = []
+    for s in samples:
+        out.append(LoadSample(time=float(s.time), loads=[
+            PointLoad(point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                      force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])))
+            for p, f in zip(s.points, s.forces)]))
+    return out
+
+
+class SimNode(Node):
+    """ROS adapter of the simulated task (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('sim_node', **kwargs)
+        ro = ParameterDescriptor(read_only=True)
+        defaults = ObjectMovingConfig()
+        dr = defaults.randomization
+        self.declare_parameter('task', 'object_moving', ParameterDescriptor(
+            description='object_moving (door_opening is not built yet)', read_only=True))
+        self.declare_parameter('tool', 'tool1', ParameterDescriptor(
+            description='built-in tool id or tool YAML path', read_only=True))
+        self.declare_parameter('seed', 0, ro)
+        self.declare_parameter('gui', False, ParameterDescriptor(
+            description='pybullet GUI (needs a display; only false is supported here)',
+            read_only=True))
+        self.declare_parameter('control_period_s', defaults.control_period_s,
+                               _range(0.01, 2.0, 'control period (s)'))
+        self.declare_parameter('physics_hz', defaults.physics_hz,
+                               _range(60.0, 2000.0, 'physics rate (Hz)'))
+        for name, (lo, hi) in (('tool_friction', dr.tool_friction),
+                               ('floor_friction', dr.floor_friction),
+                               ('object_mass_kg', dr.object_mass_kg)):
+            self.declare_parameter(name + '_min', lo, _range(0.0, 100.0, name + ' low'))
+            self.declare_parameter(name + '_max', hi, _range(0.0, 100.0, name + ' high'))
+        p = {n: self.get_parameter(n).value for n in (
+            'task', 'tool', 'seed', 'gui', 'control_period_s', 'physics_hz')}
+        if p['task'] not in TASKS:
+            raise ValueError('unknown task %r (available: %s)' % (p['task'], ', '.join(TASKS)))
+        if p['gui']:
+            raise ValueError('gui=true is not supported in this build (headless only)')
+        rand = Randomization(*[(self.get_parameter(n + '_min').value,
+                                self.get_parameter(n + '_max').value)
+                               for n in ('tool_friction', 'floor_friction', 'object_mass_kg')])
+        config = ObjectMovingConfig(tool=p['tool'], control_period_s=p['control_period_s'],
+                                    physics_hz=p['physics_hz'], randomization=rand)
+        self.env = ObjectMovingEnv(config)
+        self.sim = SimService(self.env, seed=int(p['seed']))
+        self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
+        self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
+        self.object_pub = self.create_publisher(PoseStamped, '~/object_pose', 10)
+        self.loads_pub = self.create_publisher(LoadSamples, '~/tool_loads', 10)
+        self.create_service(ResetEpisode, 'reset', self._on_reset)
+        self.create_service(StepEpisode, 'step', self._on_step)
+        self.get_logger().info('sim_node ready: %s with %s' % (p['task'], p['tool']))
+
+    def _on_reset(self, request, response):
+        ok, message, obs = self.sim.reset(int(request.seed))
+        response.success, response.message = bool(ok), str(message)
+        response.observation = [float(v) for v in obs]
+        return response
+
+    def _on_step(self, request, response):
+        reply = self.sim.step(list(request.action))
+        response.success, response.message = bool(reply.success), str(reply.message)
+        if not reply.success:
+            return response
+        response.observation = reply.observation
+        response.task_reward = float(reply.task_reward)
+        response.terminated = bool(reply.terminated)
+        response.truncated = bool(reply.truncated)
+        response.task_success = bool(reply.task_success)
+        response.loads = loads_to_msgs(reply.loads)
+        w = reply.wrench
+        response.ee_wrench = Wrench(force=Vector3(x=w[0], y=w[1], z=w[2]),
+                                    torque=Vector3(x=w[3], y=w[4], z=w[5]))
+        self._publish(response)
+        return response
+
+    def _publish(self, response) -> None:
+        stamp = self.get_clock().now().to_msg()
+        ws = WrenchStamped(wrench=response.ee_wrench)
+        ws.header.stamp, ws.header.frame_id = stamp, 'flange'
+        self.wrench_pub.publish(ws)
+        js = JointState(name=list(JOINTS),
+                        position=[float(q) for q in self.env.robot.joint_positions()])
+        js.header.stamp = stamp
+        self.joint_pub.publish(js)
+        pose = PoseStamped()
+        pose.header.stamp, pose.header.frame_id = stamp, 'world'
+        x, y = self.env.object_xy()
+        pose.pose.position = Point(x=float(x), y=float(y), z=float(self.env.plate_z))
+        pose.pose.orientation.w = 1.0
+        self.object_pub.publish(pose)
+        loads = LoadSamples(samples=response.loads)
+        loads.header.stamp, loads.header.frame_id = stamp, 'tool'
+        self.loads_pub.publish(loads)
+
+    def destroy_node(self):
+        """Close the simulator, then destroy the node."""
+        self.env.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Run sim_node until shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,81 @@
+"""sim_node through real reset/step services in an in-process executor."""
+
+import math
+import threading
+
+from geometry_msgs.msg import WrenchStamped
+from lifespan_interfaces.msg import LoadSamples
+from lifespan_interfaces.srv import ResetEpisode, StepEpisode
+from lifespan_sim.sim_node import SimNode
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+
+@pytest.fixture
+def graph(ros_context):
+    node = SimNode(context=ros_context,
+                   parameter_overrides=[Parameter('tool', value='tool2')])
+    client = Node('sim_test_client', context=ros_context)
+    seen = {'wrench': [], 'loads': []}
+    client.create_subscription(WrenchStamped, '/sim_node/wrench', seen['wrench'].append, 10)
+    client.create_subscription(LoadSamples, '/sim_node/tool_loads', seen['loads'].append, 10)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    executor.add_node(client)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    reset = client.create_client(ResetEpisode, 'reset')
+    step = client.create_client(StepEpisode, 'step')
+    assert reset.wait_for_service(timeout_sec=10.0)
+
+    def call(cli, request):
+        future = cli.call_async(request)
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())
+        assert done.wait(30.0)
+        return future.result()
+    yield call, reset, step, seen
+    executor.shutdown()
+    thread.join(timeout=10.0)
+    node.destroy_node()
+    client.destroy_node()
+
+
+def test_bad_requests_then_an_episode(graph):
+    call, reset, step, seen = graph
+    r = call(step, StepEpisode.Request(action=[1.0, 0.0]))
+    assert not r.success and 'reset' in r.message
+    r = call(reset, ResetEpisode.Request(seed=3))
+    assert r.success and len(r.observation) == 4
+    for bad in ([1.0], [1.0, 0.0, 0.0], [math.nan, 0.0], [0.0, math.inf]):
+        r = call(step, StepEpisode.Request(action=bad))
+        assert not r.success and r.message
+    contacts = 0
+    for _ in range(20):
+        r = call(step, StepEpisode.Request(action=[1.0, 0.0]))
+        assert r.success, r.message
+        contacts += sum(len(s.loads) for s in r.loads)
+        if r.terminated or r.truncated:
+            break
+    assert r.terminated or r.truncated
+    assert contacts > 0 and len(r.loads) == 60
+    r = call(step, StepEpisode.Request(action=[0.0, 0.0]))
+    assert not r.success and 'reset' in r.message
+    assert seen['wrench'] and seen['wrench'][-1].header.frame_id == 'flange'
+    assert seen['loads'] and len(seen['loads'][-1].samples) == 60
+
+
+def test_same_seed_same_episode(graph):
+    call, reset, step, _ = graph
+    runs = []
+    for _ in range(2):
+        obs = [list(call(reset, ResetEpisode.Request(seed=11)).observation)]
+        for _ in range(3):
+            obs.append(list(call(step, StepEpisode.Request(action=[0.8, 0.2])).observation))
+        runs.append(obs)
+    assert runs[0] == runs[1]
+    a = call(reset, ResetEpisode.Request(seed=-1)).observation
+    b = call(reset, ResetEpisode.Request(seed=-1)).observation
+    assert list(a) != list(b)      # a negative seed continues the node's own stream
