@@ -97,6 +97,8 @@ class ObjectMovingEnv(gym.Env):
     metadata = {'render_modes': ['rgb_array'], 'render_fps': 4}
     #: Inverse-kinematics way-points per control period.
     waypoints = 4
+    #: Width and height of ``render()`` images, pixels.
+    image_size = (320, 240)
 
     def __init__(self, config: ObjectMovingConfig = ObjectMovingConfig(),
                  render_mode: Optional[str] = None):
@@ -227,9 +229,9 @@ class ObjectMovingEnv(gym.Env):
         if self.render_mode != 'rgb_array':
             return None
         c = self.client
-        view = c.computeViewMatrix([0.2, -0.9, 0.9], [0.45, 0.0, 0.05], [0, 0, 1])
+        view = c.computeViewMatrix([0.25, -0.75, 0.7], [0.45, 0.0, 0.05], [0, 0, 1])
         proj = c.computeProjectionMatrixFOV(50, 4 / 3, 0.05, 5.0)
-        w, h, rgb, _, _ = c.getCameraImage(320, 240, view, proj,
+        w, h, rgb, _, _ = c.getCameraImage(*self.image_size, view, proj,
                                            renderer=c.ER_TINY_RENDERER)
         return np.asarray(rgb, dtype=np.uint8).reshape(h, w, 4)[:, :, :3]
 
