@@ -14,12 +14,10 @@ import tempfile
 import threading
 import time
 
-from geometry_msgs.msg import Point, Vector3
 from lifespan_fea import plots
-from lifespan_fea.fea_node import FeaNode
+from lifespan_fea.fea_node import FeaNode, history_to_msgs
 from lifespan_fea.pushes import push_history
 from lifespan_fea.tool import load_tool
-from lifespan_interfaces.msg import LoadSample, PointLoad
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
 import numpy as np
 import rclpy
@@ -30,15 +28,6 @@ from rclpy.parameter import Parameter
 
 OUT = pathlib.Path(__file__).resolve().parents[1] / 'out' / 'demo'
 TOOLS = ['tool1', 'tool2', 'tool3', 'tool4', 'tool1_notched', 'tool2_notched']
-
-
-def to_msgs(history):
-    samples = [LoadSample(time=float(t), loads=[]) for t in history.time]
-    for s, p, f in zip(history.sample, history.point, history.force):
-        samples[int(s)].loads.append(PointLoad(
-            point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-            force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2]))))
-    return samples
 
 
 def call(client, request):
@@ -78,7 +67,7 @@ def main() -> int:
             for side in ('front', 'side'):
                 history = push_history(tool, side)
                 reply = call(estimate, EstimateRul.Request(tool=tool_id,
-                                                           history=to_msgs(history)))
+                                                           history=history_to_msgs(history)))
                 if not reply.success:
                     print('%s %s: %s' % (tool_id, side, reply.message))
                     return 1
@@ -91,7 +80,7 @@ def main() -> int:
             print('%-15s %14.4g %14.4g %10.3g %9.2f' % (tool_id, ruls['front'], ruls['side'],
                                                         ratio, time.perf_counter() - t0))
         print('\nA damage ledger for one physical tool1, side pushes (%s):' % ledger)
-        history = to_msgs(push_history(load_tool('tool1'), 'side', peak_force_n=25.0))
+        history = history_to_msgs(push_history(load_tool('tool1'), 'side', peak_force_n=25.0))
         for _ in range(3):
             r = call(record, RecordExecution.Request(tool='tool1', history=history))
             if not r.success:

@@ -5,7 +5,7 @@ import threading
 
 from geometry_msgs.msg import Point, Vector3
 from lifespan_fea.bench import sliding_history
-from lifespan_fea.fea_node import FeaNode
+from lifespan_fea.fea_node import FeaNode, history_to_msgs
 from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_interfaces.msg import LoadSample, PointLoad
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
@@ -15,15 +15,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from visualization_msgs.msg import MarkerArray
-
-
-def to_msgs(history):
-    samples = [LoadSample(time=float(t), loads=[]) for t in history.time]
-    for s, p, f in zip(history.sample, history.point, history.force):
-        samples[int(s)].loads.append(PointLoad(
-            point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-            force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2]))))
-    return samples
 
 
 class Graph:
@@ -78,7 +69,7 @@ def reference(tmp_path_factory):
 def test_good_request_is_exact(graph, reference):
     history, expected = reference
     reply = graph.call(graph.estimate, EstimateRul.Request(tool='tool1',
-                                                           history=to_msgs(history)))
+                                                           history=history_to_msgs(history)))
     assert reply.success, reply.message
     assert reply.rul == pytest.approx(expected.rul, rel=1e-9)
     assert reply.max_damage == pytest.approx(expected.max_damage, rel=1e-9)
@@ -96,7 +87,7 @@ def test_no_damage_reports_the_cap_not_inf(graph):
 
 def test_damage_markers_are_published(graph, reference):
     history, _ = reference
-    graph.call(graph.estimate, EstimateRul.Request(tool='tool1', history=to_msgs(history)))
+    graph.call(graph.estimate, EstimateRul.Request(tool='tool1', history=history_to_msgs(history)))
     for _ in range(100):
         if graph.markers:
             break
@@ -153,20 +144,20 @@ def test_thousand_bad_requests_then_a_good_one(graph, reference, tmp_path):
     unreadable = tmp_path / 'unreadable.yaml'
     unreadable.write_bytes(b'\xff\xfe\x00 not yaml')
     rng = np.random.default_rng(7)
-    gen = _bad_requests(rng, to_msgs(sliding_history(4, 0.1)))
+    gen = _bad_requests(rng, history_to_msgs(sliding_history(4, 0.1)))
     for i in range(1000):
         request = next(gen) if i % 100 else EstimateRul.Request(tool=str(unreadable),
-                                                                history=to_msgs(history))
+                                                                history=history_to_msgs(history))
         reply = graph.call(graph.estimate, request, timeout=30.0)
         assert not reply.success and reply.message, (i, request.tool)
     reply = graph.call(graph.estimate, EstimateRul.Request(tool='tool1',
-                                                           history=to_msgs(history)))
+                                                           history=history_to_msgs(history)))
     assert reply.success and reply.rul == pytest.approx(expected.rul, rel=1e-12)
 
 
 def test_record_execution_accumulates(graph, reference, tmp_path):
     history, expected = reference
-    msgs = to_msgs(history)
+    msgs = history_to_msgs(history)
     first = graph.call(graph.record, RecordExecution.Request(tool='tool1', history=msgs))
     second = graph.call(graph.record, RecordExecution.Request(tool='tool1', history=msgs))
     assert first.success and second.success, (first.message, second.message)

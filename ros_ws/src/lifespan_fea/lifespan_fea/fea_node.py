@@ -11,9 +11,10 @@ import dataclasses
 import threading
 from typing import Sequence
 
-from geometry_msgs.msg import Point
+from geometry_msgs.msg import Point, Vector3
 from lifespan_fea.history import HistoryError, LoadHistory
 from lifespan_fea.service import FeaServiceConfig, RulService
+from lifespan_interfaces.msg import LoadSample, PointLoad
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -46,6 +47,16 @@ def history_from_msgs(samples: Sequence) -> LoadHistory:
     point = np.array([(r[1].x, r[1].y, r[1].z) for r in rows], dtype=float).reshape(-1, 3)
     force = np.array([(r[2].x, r[2].y, r[2].z) for r in rows], dtype=float).reshape(-1, 3)
     return LoadHistory.from_arrays(time, sample, point, force)
+
+
+def history_to_msgs(history: LoadHistory) -> list:
+    """:class:`LoadHistory` -> ``LoadSample[]`` (floats converted explicitly)."""
+    samples = [LoadSample(time=float(t), loads=[]) for t in history.time]
+    for s, p, f in zip(history.sample, history.point, history.force):
+        samples[int(s)].loads.append(PointLoad(
+            point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+            force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2]))))
+    return samples
 
 
 def damage_color(value: float, top: float) -> ColorRGBA:
@@ -108,11 +119,18 @@ class FeaNode(Node):
         except Exception as exc:  # noqa: B902 - a warm-up failure must not kill the node
             self.get_logger().error('precomputing built-in tools failed: %s' % exc)
 
-    def _on_estimate(self, request, response):
+    @staticmethod
+    def _history(request, response):
+        """Parse the request's history, or fill a failed response and return None."""
         try:
-            history = history_from_msgs(request.history)
+            return history_from_msgs(request.history)
         except HistoryError as exc:
             response.success, response.message = False, str(exc)
+            return None
+
+    def _on_estimate(self, request, response):
+        history = self._history(request, response)
+        if history is None:
             return response
         full = bool(self.get_parameter('full_damage_map').value)
         reply = self.service.estimate(request.tool, history, full_map=full)
@@ -129,10 +147,8 @@ class FeaNode(Node):
         return response
 
     def _on_record(self, request, response):
-        try:
-            history = history_from_msgs(request.history)
-        except HistoryError as exc:
-            response.success, response.message = False, str(exc)
+        history = self._history(request, response)
+        if history is None:
             return response
         reply = self.service.record(request.tool, history)
         response.success = bool(reply.success)
