@@ -1,11 +1,14 @@
 """
-The project's main job as it stands: the lifespan pipeline end to end through fea_node.
+The project's main job as it stands: the lifespan pipeline end to end through the graph.
 
-fea_node and a client run in one process on one executor, with a real RMW. For every
-built-in tool the client sends a front push and a side push (480 load samples each) to
-``estimate_rul``, prints the RUL of both strategies, and writes heat-maps (von Mises at the
-peak, damage, RUL) to out/demo/. Then it records three executions of one physical tool in a
-damage ledger through ``~/record_execution``.
+1. sim_node (pybullet UR5e + tool, Object-Moving) and fea_node run in one process on one
+   executor with a real RMW. A client drives three scripted strategies (front-face pushes
+   at different places on the face) through ``reset`` / ``step``, collects the tool loads
+   from every step reply and asks ``estimate_rul`` for the tool's RUL under each episode.
+2. Reference pushes: for every built-in tool a front and a side push (480 samples) go to
+   ``estimate_rul``; heat-maps (stress at the peak, damage, RUL) are written to out/demo/.
+3. Three executions of one physical tool are recorded in a damage ledger through
+   ``~/record_execution``.
 """
 
 import pathlib
@@ -18,7 +21,9 @@ from lifespan_fea import plots
 from lifespan_fea.fea_node import FeaNode, history_to_msgs
 from lifespan_fea.pushes import push_history
 from lifespan_fea.tool import load_tool
-from lifespan_interfaces.srv import EstimateRul, RecordExecution
+from lifespan_interfaces.srv import EstimateRul, RecordExecution, ResetEpisode, StepEpisode
+from lifespan_sim.scripted import front_face, offset_policy
+from lifespan_sim.sim_node import SimNode
 import numpy as np
 import rclpy
 from rclpy.context import Context
@@ -39,6 +44,49 @@ def call(client, request):
     return future.result()
 
 
+def simulated_strategies(context, executor, client, estimate) -> int:
+    """Scripted Object-Moving episodes through sim_node, RUL through fea_node."""
+    reset = client.create_client(ResetEpisode, 'reset')
+    step = client.create_client(StepEpisode, 'step')
+    print('Object-Moving in pybullet through sim_node reset/step, RUL through estimate_rul')
+    print('%-7s %-30s %8s %6s %9s %12s' % ('tool', 'front-face contact', 'success', 'steps',
+                                           'contacts', 'RUL'))
+    for tool_id in ('tool1', 'tool2'):
+        sim = SimNode(context=context, parameter_overrides=[Parameter('tool', value=tool_id)])
+        executor.add_node(sim)
+        try:
+            reset.wait_for_service(timeout_sec=10.0)
+            lo, hi = front_face(load_tool(tool_id))
+            for label, u in (('near the left end', lo + 0.15 * (hi - lo)),
+                             ('centre', 0.5 * (lo + hi)),
+                             ('near the right end', hi - 0.15 * (hi - lo))):
+                obs = call(reset, ResetEpisode.Request(seed=0)).observation
+                history, steps, done = [], 0, None
+                while done is None:
+                    reply = call(step, StepEpisode.Request(
+                        action=[float(a) for a in offset_policy(obs, u)]))
+                    if not reply.success:
+                        print('step: %s' % reply.message)
+                        return 1
+                    steps += 1
+                    obs = reply.observation
+                    history.extend(reply.loads)
+                    if reply.terminated or reply.truncated:
+                        done = reply.task_success
+                rul = call(estimate, EstimateRul.Request(tool=tool_id, history=history))
+                if not rul.success:
+                    print('estimate_rul: %s' % rul.message)
+                    return 1
+                contacts = sum(len(s.loads) for s in history)
+                print('%-7s %-30s %8s %6d %9d %12.4g' % (
+                    tool_id, '%s (x = %+.0f mm)' % (label, u * 1e3), done, steps, contacts,
+                    rul.rul))
+        finally:
+            executor.remove_node(sim)
+            sim.destroy_node()
+    return 0
+
+
 def main() -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     context = Context()
@@ -57,7 +105,9 @@ def main() -> int:
     spinner.start()
     try:
         estimate.wait_for_service(timeout_sec=10.0)
-        print('RUL (executions left) of each tool under one push, via fea_node estimate_rul')
+        if simulated_strategies(context, executor, client, estimate) != 0:
+            return 1
+        print('\nRUL (executions left) of each tool under one reference push, via estimate_rul')
         print('%-15s %14s %14s %10s %9s' % ('tool', 'front push', 'side push', 'ratio',
                                             'time (s)'))
         for tool_id in TOOLS:

@@ -12,6 +12,18 @@ from lifespan_fea.rul import estimate_rul, ToolModel
 import numpy as np
 
 
+def offset_policy(obs, offset_m: float, max_step_m: float = 0.03) -> np.ndarray:
+    """
+    Action of the front-face push at ``offset_m``, from the observation alone.
+
+    The observation is (ee - object, object - goal). Tool x is world +y, so the contact's
+    tool x is -(ee - object)_y; steer it to ``offset_m`` while advancing along +x, and
+    nudge the object's lateral error towards the goal.
+    """
+    dy = -float(obs[1]) - offset_m - 0.5 * float(obs[3])
+    return np.array([1.0, np.clip(dy / max_step_m, -1.0, 1.0)])
+
+
 def push_at_offset(env, offset_m: float, seed: int = 0) -> Dict[str, object]:
     """
     Run one Object-Moving episode pushing with the front face at ``offset_m``.
@@ -22,19 +34,10 @@ def push_at_offset(env, offset_m: float, seed: int = 0) -> Dict[str, object]:
     cfg = env.config
     success, steps = False, 0
     for steps in range(1, cfg.max_episode_steps + 1):
-        obj = env.object_xy()
-        ee = env.ee_xy()
-        goal = env.goal
-        # Tool x is world +y: the contact's tool x is (object y - ee y); steer to offset.
-        dy = (obj[1] - offset_m) - ee[1]
-        # Aim the object at the goal: correct the offset a little by the lateral error.
-        dy += 0.5 * (obj[1] - goal[1]) * -1.0
-        action = np.array([1.0, np.clip(dy / cfg.max_step_m, -1.0, 1.0)])
-        obs, _, terminated, truncated, info = env.step(action)
-        if terminated:
+        obs, _, terminated, truncated, info = env.step(
+            offset_policy(obs, offset_m, cfg.max_step_m))
+        if terminated or truncated:
             success = bool(info['task_success'])
-            break
-        if truncated:
             break
     return {'success': success, 'steps': steps, 'history': env.load_history()}
 
