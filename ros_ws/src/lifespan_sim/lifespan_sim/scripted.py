@@ -14,7 +14,7 @@ import numpy as np
 
 def offset_policy(obs, offset_m: float, max_step_m: float = 0.03) -> np.ndarray:
     """
-    Action of the front-face push at ``offset_m``, from the observation alone.
+    Return the action of the front-face push at ``offset_m``, from the observation alone.
 
     The observation is (ee - object, object - goal). Tool x is world +y, so the contact's
     tool x is -(ee - object)_y; steer it to ``offset_m`` while advancing along +x, and
