@@ -1,10 +1,12 @@
 """
 Door-Opening (paper: "Door-Opening Task"): press a lever handle down, then pull the door.
 
-DRAFT, not yet a working task. The scene works: latch, springs, a lever through the tool's
-hole. The scripted press-then-pull reaches about 21 deg before the tool loses the lever;
-under load the arm tracks its Cartesian targets badly (up to 0.13 m off), so IK/control
-needs work before 30 deg is reachable. It is not registered as a gymnasium id and sim_node
+DRAFT. The scene works: latch, springs, and a lever that passes through the tool's hole.
+A scripted press and then pull-and-lift reaches 30 deg. But once the door has turned by
+0.3-0.4 rad, the lever (which turns with the door about z) wedges in the hole of the
+straight-pulling plate: contact forces jump to about 500 N and one episode uses up the
+tool (RUL < 1). The pull needs to follow the handle's arc, or the scene needs changing,
+before these loads mean anything. It is not registered as a gymnasium id and sim_node
 does not offer it.
 
 The door panel stands in the world x-z plane; its hinge is a vertical axis at its far edge
@@ -50,20 +52,20 @@ class DoorOpeningConfig:
     control_period_s: float = 0.5
     physics_hz: float = 240.0
     max_episode_steps: int = 6
-    max_step_m: float = 0.05
+    max_step_m: float = 0.06
     max_rot_rad: float = 0.3
     target_angle_rad: float = math.radians(30.0)
     door_y_m: float = 0.45
     hinge_x_m: float = 0.75
     door_width_m: float = 0.5
-    pivot_xz_m: Tuple[float, float] = (0.32, 0.35)
+    pivot_xz_m: Tuple[float, float] = (0.32, 0.60)
     lever_length_m: float = 0.12
     lever_standoff_m: float = 0.07
     handle_stiffness_nm_rad: float = 1.0
     door_stiffness_nm_rad: float = 3.0
     unlatch_rad: float = 0.35
     plate_x_m: float = 0.40
-    lever_in_tool_m: Tuple[float, float] = (-0.040, 0.145)
+    lever_in_tool_m: Tuple[float, float] = (-0.030, 0.140)
 
     def __post_init__(self):
         if not (0.01 <= self.control_period_s <= 2.0) or not (60 <= self.physics_hz <= 2000):
