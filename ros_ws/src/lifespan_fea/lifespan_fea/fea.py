@@ -2,8 +2,10 @@
 Linear-elastic plane-stress FEA on T6 meshes: stiffness, point loads, solve, stresses.
 
 Quadratic triangles with straight sides have a constant Jacobian; the stiffness is
-integrated exactly by the 3-point rule (its integrand is quadratic), and stresses are
-evaluated at element centroids. Point loads anywhere on the tool are distributed
+integrated exactly by the 3-point rule (its integrand is quadratic). Each element's stress
+is evaluated at one point: the mid-point of its edge on the tool's outline, where fatigue
+cracks start (the T6 stress field is linear, so this is its surface value), or its
+centroid for elements inside the plate. Point loads anywhere on the tool are distributed
 consistently: on the outline with the quadratic edge shape functions, inside an element
 with its shape functions (work-equivalent nodal forces, f_i = N_i(p) F).
 """
@@ -22,7 +24,6 @@ from shapely.geometry import Polygon
 
 # 3-point rule on the reference triangle (area coordinates, weight 1/3 each).
 GAUSS_L = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
-CENTROID_L = np.array([[1 / 3, 1 / 3, 1 / 3]])
 
 
 class FeaError(ValueError):
@@ -57,20 +58,25 @@ def _geometry(mesh: Mesh):
 
 
 def strain_matrices(mesh: Mesh, lam: np.ndarray) -> np.ndarray:
-    """B matrices (E, Q, 3, 12) at Q points ``lam`` (Q, 3); dofs (u0, v0, u1, v1, ...)."""
+    """
+    B matrices (E, Q, 3, 12) at area coordinates ``lam``; dofs (u0, v0, u1, v1, ...).
+
+    ``lam`` is (Q, 3), the same points in every element, or (E, Q, 3), per element.
+    """
     _, dlx, dly = _geometry(mesh)
-    l1, l2, l3 = lam[:, 0], lam[:, 1], lam[:, 2]
-    # dN/dL (Q, 6, 3)
-    dndl = np.zeros((len(lam), 6, 3))
-    dndl[:, 0, 0] = 4 * l1 - 1
-    dndl[:, 1, 1] = 4 * l2 - 1
-    dndl[:, 2, 2] = 4 * l3 - 1
-    dndl[:, 3, 0], dndl[:, 3, 1] = 4 * l2, 4 * l1
-    dndl[:, 4, 1], dndl[:, 4, 2] = 4 * l3, 4 * l2
-    dndl[:, 5, 2], dndl[:, 5, 0] = 4 * l1, 4 * l3
-    dnx = np.einsum('qnk,ek->eqn', dndl, dlx)
-    dny = np.einsum('qnk,ek->eqn', dndl, dly)
-    bmat = np.zeros((mesh.n_elements, len(lam), 3, 12))
+    lam = np.broadcast_to(lam, (mesh.n_elements,) + np.shape(lam)[-2:])
+    l1, l2, l3 = lam[..., 0], lam[..., 1], lam[..., 2]
+    # dN/dL (E, Q, 6, 3)
+    dndl = np.zeros(lam.shape[:2] + (6, 3))
+    dndl[..., 0, 0] = 4 * l1 - 1
+    dndl[..., 1, 1] = 4 * l2 - 1
+    dndl[..., 2, 2] = 4 * l3 - 1
+    dndl[..., 3, 0], dndl[..., 3, 1] = 4 * l2, 4 * l1
+    dndl[..., 4, 1], dndl[..., 4, 2] = 4 * l3, 4 * l2
+    dndl[..., 5, 2], dndl[..., 5, 0] = 4 * l1, 4 * l3
+    dnx = np.einsum('eqnk,ek->eqn', dndl, dlx)
+    dny = np.einsum('eqnk,ek->eqn', dndl, dly)
+    bmat = np.zeros(lam.shape[:2] + (3, 12))
     bmat[:, :, 0, 0::2] = dnx
     bmat[:, :, 1, 1::2] = dny
     bmat[:, :, 2, 0::2] = dny
@@ -98,9 +104,14 @@ def assemble_stiffness(mesh: Mesh, material: Material) -> sp.csr_matrix:
 
 
 def stress_operator(mesh: Mesh, material: Material) -> sp.csr_matrix:
-    """Sparse S (3E x 2N): centroid stresses, rows (sxx_0..sxx_E, syy_0.., sxy_0..) = S u."""
+    """
+    Sparse S (3E x 2N): stresses at each element's stress point, rows (sxx | syy | sxy) = S u.
+
+    The stress point is :attr:`Mesh.stress_lam`: the mid-point of an element's outline edge
+    (the T6 stress field is linear, so this is its surface value) or its centroid.
+    """
     d = plane_stress_d(material)
-    db = np.einsum('ij,ejp->eip', d, strain_matrices(mesh, CENTROID_L)[:, 0])
+    db = np.einsum('ij,ejp->eip', d, strain_matrices(mesh, mesh.stress_lam[:, None, :])[:, 0])
     n_e = mesh.n_elements
     dofs = element_dofs(mesh)
     rows = (np.arange(3)[None, :, None] * n_e + np.arange(n_e)[:, None, None])

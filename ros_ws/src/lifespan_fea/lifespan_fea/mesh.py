@@ -79,6 +79,8 @@ class Mesh:
     :param thickness: (E,) out-of-plane thickness per element, m.
     :param clamped: (N,) True for nodes inside or on the mount polygon.
     :param boundary_edges: (B, 3) outline edges as (corner a, corner b, mid-side node).
+    :param stress_at_outline: evaluate each element's stress at the mid-point of its outline
+        edge where it has one (default), else at its centroid.
     """
 
     nodes: np.ndarray
@@ -86,6 +88,27 @@ class Mesh:
     thickness: np.ndarray
     clamped: np.ndarray
     boundary_edges: np.ndarray
+    stress_at_outline: bool = True
+
+    @property
+    def stress_lam(self) -> np.ndarray:
+        """Return the area coordinates (E, 3) of each element's stress point."""
+        lam = np.full((self.n_elements, 3), 1.0 / 3.0)
+        if not self.stress_at_outline or len(self.boundary_edges) == 0:
+            return lam
+        on_outline = np.isin(self.elements[:, 3:], self.boundary_edges[:, 2])
+        has = on_outline.any(axis=1)
+        first = np.argmax(on_outline, axis=1)[has]
+        lam[has] = 0.0
+        rows = np.nonzero(has)[0]
+        lam[rows, first] = 0.5                  # edge k runs from corner k ...
+        lam[rows, (first + 1) % 3] = 0.5        # ... to corner k + 1
+        return lam
+
+    @property
+    def stress_points(self) -> np.ndarray:
+        """Return the (E, 2) positions of the elements' stress points."""
+        return np.einsum('ek,ekj->ej', self.stress_lam, self.nodes[self.elements[:, :3]])
 
     @property
     def n_elements(self) -> int:

@@ -21,7 +21,7 @@ from lifespan_fea.mesh import Mesh
 import numpy as np
 
 #: Bump when the FEA or the cache layout changes, so old caches are not reused.
-CACHE_VERSION = 'response-v1'
+CACHE_VERSION = 'response-v2'
 _BATCH = 256
 
 

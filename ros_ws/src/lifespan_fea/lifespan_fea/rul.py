@@ -44,7 +44,7 @@ class RulResult:
     :param rul: tool RUL eta* (executions left); +inf when the history does no damage.
     :param max_damage: Miner damage D of the weakest element for this history.
     :param weakest_element: index of that element (-1 when nothing is damaged).
-    :param weakest_point: its centroid (x, y), tool frame, m (NaN-free: (0, 0) if none).
+    :param weakest_point: its centroid (x, y), tool frame, m ((0, 0) if none).
     :param element_damage: damage of every element, only when asked for (else None).
     :param n_rainflow: elements on which full rainflow ran.
     :param out_of_plane_fraction: share of force magnitude normal to the plate (dropped).
@@ -300,5 +300,6 @@ def estimate_rul(model: ToolModel, history: LoadHistory, full_map: bool = False)
         dmg = None
         d_max, weakest, n_rf = fast_max_damage(model, history)
     rul = float(rul_from_damage(np.array([d_max]))[0]) if d_max > 0 else math.inf
-    point = tuple(float(v) for v in model.mesh.centroids[weakest]) if weakest >= 0 else (0.0, 0.0)
+    point = (tuple(float(v) for v in model.mesh.centroids[weakest]) if weakest >= 0
+             else (0.0, 0.0))
     return RulResult(rul, d_max, weakest, point, dmg, n_rf, history.planar_fraction_dropped())

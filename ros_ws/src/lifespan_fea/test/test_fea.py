@@ -45,7 +45,7 @@ def _tip(mesh, u):
 def _mid_span_stress_error(mesh, model, u):
     """Largest error of sigma_xx near mid-span against M y / I (exact there in 2-D)."""
     s = model.stresses(u)
-    c = mesh.centroids
+    c = mesh.stress_points
     inertia = T * H ** 3 / 12
     sel = (np.abs(c[:, 0] - L / 2) < 0.004) & (np.abs(c[:, 1]) > 0.25 * H)
     assert sel.sum() >= 4
