@@ -170,7 +170,6 @@ class LoadMapper:
         self._len2 = np.einsum('ij,ij->i', self._ab, self._ab)
         mid = self._a + 0.5 * self._ab
         self._edge_tree = cKDTree(mid)
-        self._half_max_edge = 0.5 * float(np.sqrt(self._len2.max()))
         self._elem_tree = cKDTree(mesh.centroids)
         _, self._dlx, self._dly = _geometry(mesh)
         self._corners = mesh.nodes[mesh.elements[:, :3]]

@@ -156,12 +156,6 @@ class ResponseBasis:
         self._rows = np.vstack([self._rows, new]) if len(self._rows) else new
         self._update_node_norms()
 
-    def rows(self, dofs: np.ndarray) -> np.ndarray:
-        """Return stress rows for ``dofs`` (k,): (k, 3E), computing any that are missing."""
-        dofs = np.asarray(dofs, dtype=np.int64)
-        self.ensure(dofs)
-        return self._rows[self._row_of[dofs]]
-
     def row_index(self, dofs: np.ndarray) -> np.ndarray:
         """Return the positions of ``dofs`` in :attr:`table` (computing missing rows first)."""
         dofs = np.asarray(dofs, dtype=np.int64)
