@@ -13,7 +13,7 @@ from typing import Sequence
 
 from geometry_msgs.msg import Point, Vector3
 from lifespan_fea.history import HistoryError, LoadHistory
-from lifespan_fea.service import FeaServiceConfig, RulService
+from lifespan_fea.service import FeaServiceConfig, PARAMETER_RANGES, RulService
 from lifespan_interfaces.msg import LoadSample, PointLoad
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
 import numpy as np
@@ -72,18 +72,16 @@ class FeaNode(Node):
         super().__init__('fea_node', **kwargs)
         defaults = FeaServiceConfig()
         for f in dataclasses.fields(FeaServiceConfig):
-            if f.name == 'ranges':
-                continue
             self.declare_parameter(f.name, getattr(defaults, f.name),
                                    self._descriptor(f.name, defaults))
         self.declare_parameter('frame_id', 'tool', ParameterDescriptor(
             description='frame of the published damage markers (the tool frame)'))
         self.declare_parameter('full_damage_map', True, ParameterDescriptor(
             description='fill element_damage and publish markers (rainflow on every '
-                        'element: ~0.1 s instead of ~5 ms per request)'))
+                        'element: ~0.2 s instead of ~7 ms per request)'))
         config = FeaServiceConfig(**{
             f.name: self.get_parameter(f.name).value
-            for f in dataclasses.fields(FeaServiceConfig) if f.name != 'ranges'})
+            for f in dataclasses.fields(FeaServiceConfig)})
         self.service = RulService(config)
         self.add_on_set_parameters_callback(self._refuse_changes)
         self.markers = self.create_publisher(MarkerArray, '~/damage_markers', 1)
@@ -99,8 +97,8 @@ class FeaNode(Node):
 
     def _descriptor(self, name: str, defaults: FeaServiceConfig) -> ParameterDescriptor:
         desc = ParameterDescriptor(description=_DESCRIPTIONS.get(name, ''), read_only=True)
-        if name in defaults.ranges:
-            lo, hi = defaults.ranges[name]
+        if name in PARAMETER_RANGES:
+            lo, hi = PARAMETER_RANGES[name]
             if isinstance(getattr(defaults, name), int):
                 desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
             else:

@@ -8,6 +8,7 @@ reason; nothing raised here escapes to the node.
 """
 
 from dataclasses import dataclass, field
+import hashlib
 import math
 import os
 import pathlib
@@ -20,7 +21,8 @@ from lifespan_fea.history import HistoryError, LoadHistory
 from lifespan_fea.ledger import DamageLedger, LedgerError
 from lifespan_fea.mesh import MeshConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
-from lifespan_fea.tool import builtin_tool_ids, parse_tool, resolve_tool_path, ToolFileError
+from lifespan_fea.tool import (builtin_tool_ids, MATERIALS_FILE, parse_tool, resolve_tool_path,
+                               ToolFileError)
 
 
 def default_cache_dir() -> pathlib.Path:
@@ -30,6 +32,12 @@ def default_cache_dir() -> pathlib.Path:
         return pathlib.Path(env)
     base = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'), '.cache')
     return pathlib.Path(base) / 'lifespan_fea'
+
+
+#: Valid ranges of the numeric parameters (also declared on the ROS parameters).
+PARAMETER_RANGES: Dict[str, Tuple[float, float]] = {
+    'mesh_size_m': (1e-4, 0.05), 'rul_cap': (1.0, 1e300), 'contact_tolerance_m': (0.0, 0.05),
+    'endurance_limit_pa': (0.0, 1e12), 'max_cached_tools': (1, 1000)}
 
 
 @dataclass(frozen=True)
@@ -59,13 +67,9 @@ class FeaServiceConfig:
     ledger_path: str = ''
     precompute_builtin: bool = True
     max_cached_tools: int = 16
-    ranges: Dict[str, Tuple[float, float]] = field(default_factory=lambda: {
-        'mesh_size_m': (1e-4, 0.05), 'rul_cap': (1.0, 1e300),
-        'contact_tolerance_m': (0.0, 0.05), 'endurance_limit_pa': (0.0, 1e12),
-        'max_cached_tools': (1, 1000)}, compare=False, repr=False)
 
     def __post_init__(self):
-        for name, (lo, hi) in self.ranges.items():
+        for name, (lo, hi) in PARAMETER_RANGES.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not math.isfinite(value) or not lo <= value <= hi:
@@ -135,20 +139,28 @@ class RulService:
         return float(min(value, self.config.rul_cap)) if not math.isnan(value) else 0.0
 
     def model_for(self, tool: str) -> ToolModel:
-        """Return the prepared model of a tool id or path (parsed afresh, cached by content)."""
+        """
+        Return the prepared model of a tool id or path.
+
+        The file is read on every call, so an edited file is picked up, but it is parsed
+        and validated only when its text (or the materials file) is new: parsing a
+        built-in tool costs about 30 ms, several times an RUL estimate.
+        """
         path = resolve_tool_path(tool or self.config.tool)
         try:
-            text = path.read_text()
+            data = path.read_bytes()
+            data.decode()
         except (OSError, UnicodeDecodeError) as exc:
             raise ToolFileError('%s: cannot read: %s' % (path, exc)) from exc
-        parsed = parse_tool(text, str(path))
+        key = hashlib.sha256(data + MATERIALS_FILE.read_bytes()).hexdigest()
         with self._lock:
-            model = self._models.get(parsed.content_hash)
+            model = self._models.get(key)
             if model is None:
+                parsed = parse_tool(data.decode(), str(path))
                 model = ToolModel(parsed, self.fea_config, self.config.cache_path())
                 if len(self._models) >= self.config.max_cached_tools:
                     self._models.pop(next(iter(self._models)))
-                self._models[parsed.content_hash] = model
+                self._models[key] = model
             return model
 
     def precompute_builtin(self, stop: Optional[threading.Event] = None) -> List[str]:
