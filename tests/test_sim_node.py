@@ -6,21 +6,26 @@ import threading
 from geometry_msgs.msg import WrenchStamped
 from lifespan_interfaces.msg import LoadSamples
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
+from lifespan_sim.scripted import DOOR_STRATEGIES
 from lifespan_sim.sim_node import SimNode
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 
 
-@pytest.fixture
-def graph(ros_context):
+@pytest.fixture(params=['object_moving'])
+def graph(request, ros_context):
+    task = request.param
     node = SimNode(context=ros_context,
-                   parameter_overrides=[Parameter('tool', value='tool2')])
+                   parameter_overrides=[Parameter('tool', value='tool2'),
+                                        Parameter('task', value=task)])
     client = Node('sim_test_client', context=ros_context)
-    seen = {'wrench': [], 'loads': []}
+    seen = {'wrench': [], 'loads': [], 'door': []}
     client.create_subscription(WrenchStamped, '/sim_node/wrench', seen['wrench'].append, 10)
     client.create_subscription(LoadSamples, '/sim_node/tool_loads', seen['loads'].append, 10)
+    client.create_subscription(JointState, '/sim_node/door_state', seen['door'].append, 10)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
     executor.add_node(client)
@@ -79,3 +84,30 @@ def test_same_seed_same_episode(graph):
     a = call(reset, ResetEpisode.Request(seed=-1)).observation
     b = call(reset, ResetEpisode.Request(seed=-1)).observation
     assert list(a) != list(b)      # a negative seed continues the node's own stream
+
+
+@pytest.mark.parametrize('graph', ['door_opening'], indirect=True)
+def test_door_opening_through_the_services(graph):
+    call, reset, step, seen = graph
+    r = call(reset, ResetEpisode.Request(seed=0))
+    assert r.success and len(r.observation) == 5
+    r = call(step, StepEpisode.Request(action=[0.0, 1.0]))
+    assert not r.success and '3 values' in r.message
+    for action in DOOR_STRATEGIES['press, pull and lift']:
+        r = call(step, StepEpisode.Request(action=[float(a) for a in action]))
+        assert r.success, r.message
+        if r.terminated or r.truncated:
+            break
+    assert r.terminated and r.task_success and r.task_reward >= 1.0
+    assert len(r.loads) == 120 and any(s.loads for s in r.loads)
+    door = seen['door'][-1]
+    assert door.name == ['door_hinge', 'door_handle']
+    assert door.position[0] == pytest.approx(r.observation[4], abs=1e-6)
+
+
+def test_unknown_task_and_unsuited_tool_are_refused(ros_context):
+    with pytest.raises(ValueError, match='unknown task'):
+        SimNode(context=ros_context, parameter_overrides=[Parameter('task', value='juggle')])
+    with pytest.raises(ValueError, match='tool4'):
+        SimNode(context=ros_context, parameter_overrides=[
+            Parameter('task', value='door_opening'), Parameter('tool', value='tool4')])

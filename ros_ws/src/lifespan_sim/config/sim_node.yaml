@@ -1,11 +1,11 @@
 # sim_node parameters (defaults). ros2 run lifespan_sim sim_node --ros-args --params-file <this file>
 sim_node:
   ros__parameters:
-    task: object_moving       # door_opening is not built yet
+    task: object_moving       # object_moving | door_opening
     tool: tool1               # built-in id or tool YAML path
     seed: 0                   # the node's random stream (reset with seed < 0 continues it)
     gui: false
-    control_period_s: 0.25
+    control_period_s: 0.25    # door_opening: 0.5 (its default when not given)
     physics_hz: 240.0
     tool_friction_min: 0.2
     tool_friction_max: 0.4
@@ -13,3 +13,5 @@ sim_node:
     floor_friction_max: 0.6
     object_mass_kg_min: 1.8
     object_mass_kg_max: 2.2
+    # door_opening instead randomizes tool_friction_min/max and spring_scale_min/max
+    # (0.8, 1.2), the factor on the door's and the handle's restoring torques.

@@ -1,7 +1,8 @@
-"""pybullet UR5e, the tool-use tasks, and the sim and hardware nodes."""
+"""pybullet UR5e, the tool-use tasks, and the sim node."""
 
 import gymnasium as gym
 
-if 'lifespan/ObjectMoving-v0' not in gym.registry:
-    gym.register(id='lifespan/ObjectMoving-v0',
-                 entry_point='lifespan_sim.object_moving:make_env', max_episode_steps=None)
+for _id, _entry in (('lifespan/ObjectMoving-v0', 'lifespan_sim.object_moving:make_env'),
+                    ('lifespan/DoorOpening-v0', 'lifespan_sim.door_opening:make_env')):
+    if _id not in gym.registry:
+        gym.register(id=_id, entry_point=_entry, max_episode_steps=None)

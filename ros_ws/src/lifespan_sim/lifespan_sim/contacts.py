@@ -5,12 +5,22 @@ For each pybullet contact between a tool link (body A) and anything else (body B
 force applied to the tool is the normal force along ``contactNormalOnB`` (which points from
 B towards A) plus the two lateral friction forces along their directions; the point is
 ``positionOnA``. Both are turned from world into the tool frame.
+
+Bullet reports ``positionOnA`` of a penetrating contact up to the penetration depth inside
+the other body, i.e. just off the tool's outline. :func:`snap_to_outline` moves such points
+(within ``SNAP_M``) onto the outline, the nearest point of the tool, so the FEA receives
+them; points farther off are left as they are and the FEA rejects them with an error.
 """
 
 from dataclasses import dataclass
 from typing import Iterable, List, Sequence, Tuple
 
 import numpy as np
+import shapely
+from shapely.geometry import Point
+
+#: Contact points up to this far outside the tool's outline are moved onto it, m.
+SNAP_M = 0.005
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,3 +70,21 @@ def tool_contacts(contact_points: Iterable[tuple], tool_links: Sequence[int],
         return ContactSample(time, np.zeros((0, 3)), np.zeros((0, 3)))
     p, f = world_to_frame(tool_position, tool_rotation, np.asarray(pts), np.asarray(forces))
     return ContactSample(time, p, f)
+
+
+def snap_to_outline(points: np.ndarray, solid, max_m: float = SNAP_M) -> np.ndarray:
+    """
+    Move tool-frame points lying outside ``solid`` by at most ``max_m`` onto its outline.
+
+    ``solid`` is the tool's shapely polygon (x-y). The z coordinates are kept.
+    """
+    pts = np.array(points, dtype=float, copy=True)
+    if len(pts) == 0:
+        return pts
+    inside = shapely.contains_xy(solid, pts[:, 0], pts[:, 1])
+    for i in np.flatnonzero(~inside):
+        p = Point(pts[i, 0], pts[i, 1])
+        if solid.distance(p) <= max_m:
+            q = solid.boundary.interpolate(solid.boundary.project(p))
+            pts[i, 0], pts[i, 1] = q.x, q.y
+    return pts

@@ -1,41 +1,52 @@
 """
 Door-Opening (paper: "Door-Opening Task"): press a lever handle down, then pull the door.
 
-DRAFT. The scene works: latch, springs, and a lever that passes through the tool's hole.
-A scripted press and then pull-and-lift reaches 30 deg. But once the door has turned by
-0.3-0.4 rad, the lever (which turns with the door about z) wedges in the hole of the
-straight-pulling plate: contact forces jump to about 500 N and one episode uses up the
-tool (RUL < 1). The pull needs to follow the handle's arc, or the scene needs changing,
-before these loads mean anything. It is not registered as a gymnasium id and sim_node
-does not offer it.
+The door panel stands in the world x-z plane; its hinge is a vertical axis at its far (+x)
+edge and it opens towards the robot (-y). A lever handle on its near face turns about the
+panel's normal and holds a latch: the door stays shut until the handle is down by
+``unlatch_rad``, and latches again if the handle comes back up while the door is shut.
+Restoring torques (springs with damping) act on both; end stops limit the handle to 45 deg
+and the door to 90 deg.
 
-The door panel stands in the world x-z plane; its hinge is a vertical axis at its far edge
-and it opens towards the robot (-y). A lever handle on its near face turns about the
-panel's normal (y) and holds a latch: the door stays shut until the handle is down by
-``unlatch_rad``. Restoring torques act on both (springs). The tool plate stands in the
-world y-z plane (its normal along world x), the lever passing through the hole of a frame
-tool (Tool1, Tool2). Pressing (-z) and pulling (-y) then both lie in the plate's plane.
+The tool plate stands in the world y-z plane (plate normal along world x, the flange
+pointing +x), so pressing (-z) and pulling (-y) both lie in the plate's plane. The lever
+points from its pivot towards the hinge and passes through a gap of the tool (the frame's
+hole of Tool1/Tool2, the gap beside Tool3's stem). In the ready-to-open pose the lever
+sits 1 mm from the face that presses it and from the face that pulls it
+(``READY_POSES``). Tool4 has no such gap (``UNSUITED``); the paper uses Tool1 and Tool2. As the door turns, the lever turns with it about z, so part of the pulling
+load leaves the plate's plane (up to sin 30 deg of it): the FEA reports that share as
+``out_of_plane_fraction`` and drops it (plane stress).
 
-- action (3,): rotation about x, translation along y and z, in [-1, 1]^3 times
-  ``max_rot_rad`` / ``max_step_m``;
-- observation (5,): ee rotation angle about x, ee y, ee z, handle angle, door angle;
-- reward: theta_door / theta_target (paper eq. OD_TASK_reward); success at 30 deg; T = 6.
+- action (3,): rotation about world x, translation along world y and z, in [-1, 1]^3
+  times ``max_rot_rad`` and ``max_step_m``; moves are eased in and out;
+- observation (5,): ee rotation about x from the ready pose (rad), ee y and z (world, m),
+  handle angle (down > 0), door angle (open > 0), rad;
+- reward: theta_door / theta_target (paper eq. OD_TASK_reward); success (terminated) at
+  30 deg; T = 6 steps.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from typing import Optional, Tuple
 
 import gymnasium as gym
-from lifespan_fea.tool import load_tool
-from lifespan_sim.object_moving import samples_to_history
-from lifespan_sim.robot import UR5eWithTool
+from lifespan_sim.base import ToolTaskEnv
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
-# Tool axes in the world at ee angle 0: x = -world z, y = world y, z = world x.
+# Tool axes in the world at rotation 0 (columns): x = -world z, y = world y, z = world x.
 PLATE_YZ = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+
+#: Built-in tools: ((lever x, lever y) in the tool frame, m; tool rotation about world x).
+READY_POSES = {
+    'tool1': ((-0.035, 0.145), 0.0),
+    'tool1_notched': ((-0.035, 0.145), 0.0),
+    'tool2': ((-0.035, 0.153), 0.0),
+    'tool2_notched': ((-0.035, 0.153), 0.0),
+    'tool3': ((-0.017, 0.145), 0.0),
+}
+#: Why a built-in tool has no ready pose.
+UNSUITED = {'tool4': 'its only gap (between the arms) has no face above the lever to press '
+                     'it with, and turning the tool by 90 deg puts the wrist against the door'}
 
 
 def rot_x(angle: float) -> np.ndarray:
@@ -45,8 +56,35 @@ def rot_x(angle: float) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class DoorRandomization:
+    """
+    Per-episode domain randomization ranges (uniform).
+
+    :param tool_friction: tool surface friction coefficient (smoothness of the print).
+    :param spring_scale: factor on both restoring torques (door closer and handle spring).
+    """
+
+    tool_friction: Tuple[float, float] = (0.2, 0.4)
+    spring_scale: Tuple[float, float] = (0.8, 1.2)
+
+    def __post_init__(self):
+        for name in ('tool_friction', 'spring_scale'):
+            lo, hi = getattr(self, name)
+            if not (0 <= lo <= hi < math.inf):
+                raise ValueError('%s must be a range (lo, hi) with 0 <= lo <= hi' % name)
+
+
+DOOR_FIXED = DoorRandomization((0.3, 0.3), (1.0, 1.0))
+
+
+@dataclass(frozen=True)
 class DoorOpeningConfig:
-    """Scene and control parameters (SI units)."""
+    """
+    Scene and control parameters (SI units).
+
+    ``lever_in_tool_m`` and ``ready_angle_rad`` give the ready-to-open pose for a tool
+    that is not in ``READY_POSES`` (or override it).
+    """
 
     tool: str = 'tool1'
     control_period_s: float = 0.5
@@ -59,103 +97,137 @@ class DoorOpeningConfig:
     hinge_x_m: float = 0.75
     door_width_m: float = 0.5
     pivot_xz_m: Tuple[float, float] = (0.32, 0.60)
-    lever_length_m: float = 0.12
-    lever_standoff_m: float = 0.07
-    handle_stiffness_nm_rad: float = 1.0
-    door_stiffness_nm_rad: float = 3.0
-    unlatch_rad: float = 0.35
-    plate_x_m: float = 0.40
-    lever_in_tool_m: Tuple[float, float] = (-0.030, 0.140)
+    lever_length_m: float = 0.20
+    lever_standoff_m: float = 0.10
+    handle_stiffness_nm_rad: float = 3.0
+    door_stiffness_nm_rad: float = 6.0
+    unlatch_rad: float = 0.25
+    plate_x_m: float = 0.50
+    lever_in_tool_m: Optional[Tuple[float, float]] = None
+    ready_angle_rad: Optional[float] = None
+    randomization: DoorRandomization = field(default_factory=DoorRandomization)
 
     def __post_init__(self):
-        if not (0.01 <= self.control_period_s <= 2.0) or not (60 <= self.physics_hz <= 2000):
-            raise ValueError('control_period_s in [0.01, 2] s and physics_hz in [60, 2000]')
+        if not (0.01 <= self.control_period_s <= 2.0):
+            raise ValueError('control_period_s must lie in [0.01, 2] s')
+        if not (60.0 <= self.physics_hz <= 2000.0):
+            raise ValueError('physics_hz must lie in [60, 2000] Hz')
+        if self.substeps < 1:
+            raise ValueError('control_period_s * physics_hz must be >= 1')
+        if not (1 <= self.max_episode_steps <= 10_000) or not (0 < self.max_step_m <= 0.2):
+            raise ValueError('max_episode_steps in [1, 1e4] and max_step_m in (0, 0.2] m')
+        if not (0 < self.max_rot_rad <= 1.0) or not (0 < self.target_angle_rad < 1.5):
+            raise ValueError('max_rot_rad in (0, 1] and target_angle_rad in (0, 1.5) rad')
+        if self.lever_in_tool_m is None and self.tool not in READY_POSES:
+            why = UNSUITED.get(self.tool, 'it is not a built-in tool of this task')
+            raise ValueError('no ready-to-open pose for tool %r (%s): give lever_in_tool_m '
+                             '(and ready_angle_rad)' % (self.tool, why))
 
     @property
     def substeps(self) -> int:
         """Return the number of physics substeps per control period."""
         return int(round(self.control_period_s * self.physics_hz))
 
+    @property
+    def ready_pose(self) -> Tuple[Tuple[float, float], float]:
+        """Return the lever's place in the tool frame and the tool's rotation, ready."""
+        lever, angle = READY_POSES.get(self.tool, (None, 0.0))
+        if self.lever_in_tool_m is not None:
+            lever = tuple(self.lever_in_tool_m)
+        if self.ready_angle_rad is not None:
+            angle = self.ready_angle_rad
+        return lever, angle
 
-class DoorOpeningEnv(gym.Env):
+
+class DoorOpeningEnv(ToolTaskEnv):
     """The Door-Opening task as a gymnasium environment (see the module docstring)."""
 
     metadata = {'render_modes': ['rgb_array'], 'render_fps': 2}
+    camera = ((-0.15, -0.45, 0.95), (0.42, 0.32, 0.52))
+    smooth_moves = True
+    #: Inverse-kinematics way-points per control period.
+    waypoints = 6
 
     def __init__(self, config: DoorOpeningConfig = DoorOpeningConfig(),
-                 render_mode: Optional[str] = None):
-        self.config = cfg = config
-        self.render_mode = render_mode
+                 render_mode: Optional[str] = None, gui: bool = False):
+        super().__init__(config.tool, config.physics_hz, render_mode, gui)
+        self.config = config
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(5,), dtype=np.float32)
-        self.client = c = BulletClient(connection_mode=pybullet.DIRECT)
-        c.setGravity(0.0, 0.0, -9.81)
-        c.setTimeStep(1.0 / cfg.physics_hz)
-        c.createMultiBody(0, c.createCollisionShape(c.GEOM_PLANE))
         self.door = self._build_door()
-        self.tool = load_tool(cfg.tool)
-        self.robot = UR5eWithTool(c, self.tool)
-        self._angle = 0.0
+        self._ready_angle = config.ready_pose[1]
+        self._angle = self._ready_angle
         self._pos = self._ready_position()
-        q = self.robot.ik(self._pos, PLATE_YZ, rest=[1.2, -1.2, 1.6, -1.9, -1.57, 0.0])
+        rest = [1.2, -1.2, 1.6, -1.9, -1.57, 0.0]
+        q = self.robot.ik(self._pos, self._rotation(self._angle), rest=rest)
         for _ in range(5):
-            q = self.robot.ik(self._pos, PLATE_YZ, rest=list(q))
+            q = self.robot.ik(self._pos, self._rotation(self._angle), rest=list(q))
+        self._set_latch(True)
         self.robot.reset_joints(q)
         self._q0 = q
-        self._state = c.saveState()
-        self._steps, self._time, self._done = 0, 0.0, True
-        self.history: list = []
+        self._state = self.client.saveState()
+        self._springs_scale = 1.0
+        self.params: dict = {}
 
+    # -- scene --------------------------------------------------------------------------
     def _build_door(self) -> int:
         cfg, c = self.config, self.client
         half_w, half_h, half_t = cfg.door_width_m / 2, 0.4, 0.01
-        panel = c.createCollisionShape(c.GEOM_BOX, halfExtents=[half_w, half_t, half_h])
-        lever = c.createCollisionShape(c.GEOM_CAPSULE, radius=0.01,
-                                       height=cfg.lever_length_m)
-        stem = c.createCollisionShape(c.GEOM_CYLINDER, radius=0.008,
-                                      height=cfg.lever_standoff_m)
         px, pz = cfg.pivot_xz_m
         near_face = cfg.door_y_m - half_t
-        # Link 0: the panel, hinged at (hinge_x, door_y) about z; its frame at the hinge.
-        # Link 1: the handle, pivoting about y at the pivot on the panel's near face.
-        handle_shape = c.createCollisionShapeArray(
+        length, standoff = cfg.lever_length_m, cfg.lever_standoff_m
+        # Link 0: the panel, hinged at (hinge_x, door_y) about z, its box beside the hinge.
+        # Link 1: the handle (stem along -y, lever along +x), pivoting about y.
+        panel = c.createCollisionShape(c.GEOM_BOX, halfExtents=[half_w, half_t, half_h],
+                                       collisionFramePosition=[-half_w, 0, half_h])
+        panel_vis = c.createVisualShape(c.GEOM_BOX, halfExtents=[half_w, half_t, half_h],
+                                        visualFramePosition=[-half_w, 0, half_h],
+                                        rgbaColor=[0.75, 0.85, 0.95, 1])
+        frames = {'collisionFramePositions': [[0, -standoff / 2, 0],
+                                              [length / 2, -standoff, 0]],
+                  'collisionFrameOrientations': [
+                      c.getQuaternionFromEuler([math.pi / 2, 0, 0]),
+                      c.getQuaternionFromEuler([0, math.pi / 2, 0])]}
+        handle = c.createCollisionShapeArray(
             [c.GEOM_CYLINDER, c.GEOM_CAPSULE], radii=[0.008, 0.01],
-            lengths=[cfg.lever_standoff_m, cfg.lever_length_m],
-            collisionFramePositions=[[0, -cfg.lever_standoff_m / 2, 0],
-                                     [cfg.lever_length_m / 2, -cfg.lever_standoff_m, 0]],
-            collisionFrameOrientations=[c.getQuaternionFromEuler([math.pi / 2, 0, 0]),
-                                        c.getQuaternionFromEuler([0, math.pi / 2, 0])])
-        del lever, stem
+            lengths=[standoff, length], **frames)
+        handle_vis = c.createVisualShapeArray(
+            [c.GEOM_CYLINDER, c.GEOM_CAPSULE], radii=[0.008, 0.01],
+            lengths=[standoff, length], rgbaColors=[[0.6, 0.6, 0.6, 1]] * 2,
+            visualFramePositions=frames['collisionFramePositions'],
+            visualFrameOrientations=frames['collisionFrameOrientations'])
         body = c.createMultiBody(
             baseMass=0, baseCollisionShapeIndex=-1,
             basePosition=[cfg.hinge_x_m, cfg.door_y_m, 0.0],
             linkMasses=[3.0, 0.2],
-            linkCollisionShapeIndices=[panel, handle_shape],
-            linkVisualShapeIndices=[-1, -1],
+            linkCollisionShapeIndices=[panel, handle],
+            linkVisualShapeIndices=[panel_vis, handle_vis],
             linkPositions=[[0, 0, 0.01], [px - cfg.hinge_x_m, near_face - cfg.door_y_m,
                                           pz - 0.01]],
             linkOrientations=[[0, 0, 0, 1], [0, 0, 0, 1]],
-            linkInertialFramePositions=[[-half_w, 0, half_h],
-                                        [cfg.lever_length_m / 2, -cfg.lever_standoff_m, 0]],
+            linkInertialFramePositions=[[-half_w, 0, half_h], [length / 2, -standoff, 0]],
             linkInertialFrameOrientations=[[0, 0, 0, 1], [0, 0, 0, 1]],
             linkParentIndices=[0, 1],
             linkJointTypes=[c.JOINT_REVOLUTE, c.JOINT_REVOLUTE],
             linkJointAxis=[[0, 0, 1], [0, 1, 0]])
-        # The panel's collision box sits beside the hinge (its centre at -half_w in x).
-        c.resetBasePositionAndOrientation(body, [cfg.hinge_x_m, cfg.door_y_m, 0.0],
-                                          [0, 0, 0, 1])
         for j in (0, 1):
             c.setJointMotorControl2(body, j, c.VELOCITY_CONTROL, force=0.0)
+        # End stops: the handle turns down up to 45 deg; the door's depends on the latch
+        # (_set_latch: 0.3 deg while latched, 90 deg once open).
+        c.changeDynamics(body, 1, jointLowerLimit=-0.01, jointUpperLimit=math.pi / 4)
         return body
 
+    def _rotation(self, angle: float) -> np.ndarray:
+        return rot_x(angle) @ PLATE_YZ
+
     def _ready_position(self) -> np.ndarray:
-        """Tool-frame origin that puts the lever at ``lever_in_tool_m`` (tool x, y)."""
+        """Tool-frame origin that puts the lever at the ready pose's place in the tool."""
         cfg = self.config
-        lever_y = cfg.door_y_m - 0.01 - cfg.lever_standoff_m
-        lever_z = cfg.pivot_xz_m[1]
-        tx, ty = cfg.lever_in_tool_m
-        # tool x = -world z, tool y = world y (at ee angle 0).
-        return np.array([cfg.plate_x_m, lever_y - ty, lever_z + tx])
+        (tx, ty), angle = cfg.ready_pose
+        lever = np.array([cfg.plate_x_m, cfg.door_y_m - 0.01 - cfg.lever_standoff_m,
+                          cfg.pivot_xz_m[1]])
+        offset = self._rotation(angle) @ np.array([tx, ty, 0.0])
+        return np.array([cfg.plate_x_m, lever[1] - offset[1], lever[2] - offset[2]])
 
     def angles(self) -> Tuple[float, float]:
         """Return the (handle, door) angles, rad: handle down > 0, door open > 0."""
@@ -166,84 +238,87 @@ class DoorOpeningEnv(gym.Env):
     def _springs(self) -> None:
         cfg, c = self.config, self.client
         handle, door = self.angles()
+        k = self._springs_scale
         hv = c.getJointState(self.door, 1)[1]
-        c.setJointMotorControl2(self.door, 1, c.TORQUE_CONTROL,
-                                force=float(-cfg.handle_stiffness_nm_rad * handle - 0.05 * hv))
-        if handle < cfg.unlatch_rad and door < 0.02:
-            c.setJointMotorControl2(self.door, 0, c.POSITION_CONTROL, targetPosition=0.0,
-                                    force=500.0)
-        else:
-            dv = c.getJointState(self.door, 0)[1]
-            c.setJointMotorControl2(self.door, 0, c.VELOCITY_CONTROL, force=0.0)
-            c.setJointMotorControl2(self.door, 0, c.TORQUE_CONTROL,
-                                    force=float(-cfg.door_stiffness_nm_rad * door - 0.5 * dv))
+        c.setJointMotorControl2(self.door, 1, c.TORQUE_CONTROL, force=float(
+            -k * cfg.handle_stiffness_nm_rad * handle - 0.05 * hv))
+        latched = self._latched
+        if handle >= cfg.unlatch_rad:
+            latched = False
+        elif door < 0.005:
+            latched = True
+        if latched != self._latched:
+            self._set_latch(latched)
+        dv = c.getJointState(self.door, 0)[1]
+        c.setJointMotorControl2(self.door, 0, c.TORQUE_CONTROL, force=float(
+            -k * cfg.door_stiffness_nm_rad * door - 0.5 * dv))
 
+    def _set_latch(self, latched: bool) -> None:
+        """Latched, the door's end stop is at 0.3 deg open (the bolt in the strike)."""
+        self._latched = latched
+        upper = 0.005 if latched else math.pi / 2
+        self.client.changeDynamics(self.door, 0, jointLowerLimit=-0.01, jointUpperLimit=upper)
+
+    # -- gymnasium API ------------------------------------------------------------------
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
-        """Restore the ready-to-open scene (no reload)."""
+        """Restore the ready-to-open scene (no reload) and randomize."""
         super().reset(seed=seed)
-        c = self.client
+        c, rng = self.client, self.np_random
+        # As in Object-Moving: drop Bullet's persistent contact manifolds (restoreState
+        # keeps them) by stepping once with the door out of reach, then restore again.
         c.restoreState(self._state)
+        self._set_latch(False)
+        c.resetJointState(self.door, 0, 1.5)
+        c.stepSimulation()
+        c.restoreState(self._state)
+        dr = self.config.randomization
+        self.params = {'tool_friction': float(rng.uniform(*dr.tool_friction)),
+                       'spring_scale': float(rng.uniform(*dr.spring_scale))}
+        self.robot.set_tool_friction(self.params['tool_friction'])
+        self._springs_scale = self.params['spring_scale']
         self.robot.reset_joints(self._q0)
         for j in (0, 1):
-            c.resetJointState(self.door, j, 0.0)
-        self.robot.set_tool_friction(float(self.np_random.uniform(0.2, 0.4)))
-        self._angle, self._pos = 0.0, self._ready_position()
+            c.resetJointState(self.door, j, 0.0, 0.0)
+        self._set_latch(True)
+        self._angle, self._pos = self._ready_angle, self._ready_position()
         self._steps, self._time, self._done = 0, 0.0, False
         self.history = []
-        return self._obs(), {}
+        return self._obs(), {'params': dict(self.params)}
 
     def step(self, action):
-        """Rotate/translate the tool by the action over one control period."""
-        if self._done:
-            raise RuntimeError('step() after the episode ended: call reset()')
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (3,) or not np.all(np.isfinite(a)):
-            raise ValueError('action must be 3 finite numbers, got %r' % (action,))
-        a = np.clip(a, -1.0, 1.0)
-        cfg, c = self.config, self.client
+        """Rotate and translate the tool by the action over one control period."""
+        a = self._begin_step(action, 3)
+        cfg = self.config
         ang0, pos0 = self._angle, self._pos.copy()
         self._angle = ang0 + a[0] * cfg.max_rot_rad
         self._pos = pos0 + np.array([0.0, a[1], a[2]]) * cfg.max_step_m
-        n_way = 6
         way = [self.robot.joint_positions()]
-        for w in range(1, n_way + 1):
-            f = w / n_way
-            rot = rot_x(ang0 + f * (self._angle - ang0)) @ PLATE_YZ
+        for w in range(1, self.waypoints + 1):
+            f = w / self.waypoints
+            rot = self._rotation(ang0 + f * (self._angle - ang0))
             way.append(self.robot.ik(pos0 + f * (self._pos - pos0), rot, rest=list(way[-1])))
-        loads = []
-        for k in range(cfg.substeps):
-            pos = (k + 1) / cfg.substeps * n_way
-            i = min(int(pos), n_way - 1)
-            self.robot.hold(way[i] + (pos - i) * (way[i + 1] - way[i]))
-            self._springs()
-            c.stepSimulation()
-            self._time += 1.0 / cfg.physics_hz
-            loads.append(self.robot.contacts(self._time))
-        self.history.extend(loads)
+        loads, wrench = self.move(way, cfg.substeps, before_substep=self._springs)
         self._steps += 1
-        _, door = self.angles()
+        obs = self._obs()
+        door = float(obs[4])
         success = door >= cfg.target_angle_rad
         truncated = (not success) and self._steps >= cfg.max_episode_steps
         self._done = success or truncated
         info = {'loads': [s.as_dict() for s in loads], 'task_success': bool(success),
-                'ee_wrench': self.robot.flange_wrench()}
-        return self._obs(), float(door / cfg.target_angle_rad), bool(success), \
-            bool(truncated), info
+                'ee_wrench': wrench, 'params': dict(self.params)}
+        return obs, door / cfg.target_angle_rad, bool(success), bool(truncated), info
 
     def _obs(self) -> np.ndarray:
         pos, rot = self.robot.tool_pose()
-        # Rotation about x relative to the ready pose: angle of the tool's y axis in y-z.
-        angle = math.atan2(rot[2, 1], rot[1, 1])
+        # Rotation about x: the angle of the tool's y axis in the world y-z plane.
+        angle = math.atan2(rot[2, 1], rot[1, 1]) - self._ready_angle
+        angle = (angle + math.pi) % (2 * math.pi) - math.pi
         handle, door = self.angles()
         return np.array([angle, pos[1], pos[2], handle, door], dtype=np.float32)
 
-    def load_history(self):
-        """Return the episode's contact loads so far, as the FEA's input."""
-        return samples_to_history(self.history)
 
-    def close(self):
-        """Disconnect (safe to call twice)."""
-        if getattr(self, 'client', None) is not None:
-            self.robot.close()
-            self.client.disconnect()
-            self.client = None
+def make_env(render_mode: Optional[str] = None, **kwargs) -> DoorOpeningEnv:
+    """Entry point of ``lifespan/DoorOpening-v0``: keyword arguments set the config."""
+    if isinstance(kwargs.get('randomization'), dict):
+        kwargs['randomization'] = DoorRandomization(**kwargs['randomization'])
+    return DoorOpeningEnv(DoorOpeningConfig(**kwargs), render_mode=render_mode)

@@ -21,12 +21,8 @@ import math
 from typing import Optional, Tuple
 
 import gymnasium as gym
-from lifespan_fea.history import LoadHistory
-from lifespan_fea.tool import load_tool
-from lifespan_sim.robot import UR5eWithTool
+from lifespan_sim.base import ToolTaskEnv
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
 
 @dataclass(frozen=True)
@@ -91,28 +87,19 @@ class ObjectMovingConfig:
         return int(round(self.control_period_s * self.physics_hz))
 
 
-class ObjectMovingEnv(gym.Env):
+class ObjectMovingEnv(ToolTaskEnv):
     """The Object-Moving task as a gymnasium environment (see the module docstring)."""
 
-    metadata = {'render_modes': ['rgb_array'], 'render_fps': 4}
     #: Inverse-kinematics way-points per control period.
     waypoints = 4
-    #: Width and height of ``render()`` images, pixels.
-    image_size = (320, 240)
 
     def __init__(self, config: ObjectMovingConfig = ObjectMovingConfig(),
-                 render_mode: Optional[str] = None):
+                 render_mode: Optional[str] = None, gui: bool = False):
+        super().__init__(config.tool, config.physics_hz, render_mode, gui)
         self.config = config
-        self.render_mode = render_mode
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
-        self.client = BulletClient(connection_mode=pybullet.DIRECT)
         c = self.client
-        c.setGravity(0.0, 0.0, -9.81)
-        c.setTimeStep(1.0 / config.physics_hz)
-        self.floor = c.createMultiBody(0, c.createCollisionShape(c.GEOM_PLANE))
-        self.tool = load_tool(config.tool)
-        self.robot = UR5eWithTool(c, self.tool)
         h, r = config.object_height_m, config.object_radius_m
         self.object = c.createMultiBody(
             2.0, c.createCollisionShape(c.GEOM_CYLINDER, radius=r, height=h),
@@ -138,11 +125,7 @@ class ObjectMovingEnv(gym.Env):
         self._q0 = q
         self._state = c.saveState()
         self._target = np.array(config.ee_start_xy_m, dtype=float)
-        self._steps = 0
-        self._time = 0.0
-        self._done = True
         self.goal = np.array(config.goal_xy_m, dtype=float)
-        self.history: list = []
         self.params: dict = {}
 
     # -- gymnasium API ------------------------------------------------------------------
@@ -179,36 +162,20 @@ class ObjectMovingEnv(gym.Env):
 
     def step(self, action):
         """Move the target by the action, simulate one control period, record contacts."""
-        if self._done:
-            raise RuntimeError('step() after the episode ended: call reset()')
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (2,) or not np.all(np.isfinite(a)):
-            raise ValueError('action must be 2 finite numbers, got %r' % (action,))
-        a = np.clip(a, -1.0, 1.0)
-        cfg, c = self.config, self.client
+        a = self._begin_step(action, 2)
+        cfg = self.config
         start = self._target.copy()
         self._target = np.clip(start + a * cfg.max_step_m, cfg.workspace_low_m,
                                cfg.workspace_high_m)
-        loads, wrenches = [], []
         # Inverse kinematics at a few way-points of the straight Cartesian segment, joint
         # targets interpolated between them (IK at every substep would cost most of the
         # step for a 3 cm move).
-        q_prev = self.robot.joint_positions()
         n_way = max(1, min(cfg.substeps, self.waypoints))
-        way = [q_prev]
+        way = [self.robot.joint_positions()]
         for w in range(1, n_way + 1):
             xy = start + (w / n_way) * (self._target - start)
             way.append(self.robot.ik([xy[0], xy[1], self.plate_z], rest=list(way[-1])))
-        for k in range(cfg.substeps):
-            pos = (k + 1) / cfg.substeps * n_way
-            i = min(int(pos), n_way - 1)
-            q = way[i] + (pos - i) * (way[i + 1] - way[i])
-            self.robot.hold(q)
-            c.stepSimulation()
-            self._time += 1.0 / cfg.physics_hz
-            loads.append(self.robot.contacts(self._time))
-            wrenches.append(self.robot.flange_wrench())
-        self.history.extend(loads)
+        loads, wrench = self.move(way, cfg.substeps)
         self._steps += 1
         obs = self._obs()
         d_goal = np.abs(obs[2:])
@@ -218,29 +185,9 @@ class ObjectMovingEnv(gym.Env):
         terminated = success
         truncated = (not terminated) and self._steps >= cfg.max_episode_steps
         self._done = terminated or truncated
-        # The joint F/T sensor spikes on contact impacts (bullet3#4486): report the median.
-        wrench = np.median(np.asarray(wrenches), axis=0)
         info = {'loads': [s.as_dict() for s in loads], 'ee_wrench': wrench,
                 'task_success': success, 'params': dict(self.params)}
         return obs, reward, terminated, truncated, info
-
-    def render(self):
-        """Return an RGB image of the scene from the side (headless TinyRenderer)."""
-        if self.render_mode != 'rgb_array':
-            return None
-        c = self.client
-        view = c.computeViewMatrix([0.25, -0.75, 0.7], [0.45, 0.0, 0.05], [0, 0, 1])
-        proj = c.computeProjectionMatrixFOV(50, 4 / 3, 0.05, 5.0)
-        w, h, rgb, _, _ = c.getCameraImage(*self.image_size, view, proj,
-                                           renderer=c.ER_TINY_RENDERER)
-        return np.asarray(rgb, dtype=np.uint8).reshape(h, w, 4)[:, :, :3]
-
-    def close(self):
-        """Disconnect (safe to call twice)."""
-        if getattr(self, 'client', None) is not None:
-            self.robot.close()
-            self.client.disconnect()
-            self.client = None
 
     # -- helpers ------------------------------------------------------------------------
     def object_xy(self) -> np.ndarray:
@@ -254,20 +201,6 @@ class ObjectMovingEnv(gym.Env):
     def _obs(self) -> np.ndarray:
         obj = self.object_xy()
         return np.concatenate([self.ee_xy() - obj, obj - self.goal]).astype(np.float32)
-
-    def load_history(self) -> LoadHistory:
-        """Return the episode's contact loads so far, as the FEA's input."""
-        return samples_to_history(self.history)
-
-
-def samples_to_history(samples) -> LoadHistory:
-    """List of :class:`ContactSample` -> :class:`LoadHistory` (one sample per substep)."""
-    time = [s.time for s in samples]
-    counts = [len(s.points) for s in samples]
-    sample = np.repeat(np.arange(len(samples)), counts)
-    point = np.vstack([s.points for s in samples]) if samples else np.zeros((0, 3))
-    force = np.vstack([s.forces for s in samples]) if samples else np.zeros((0, 3))
-    return LoadHistory.from_arrays(time, sample, point, force)
 
 
 def make_env(render_mode: Optional[str] = None, **kwargs) -> ObjectMovingEnv:

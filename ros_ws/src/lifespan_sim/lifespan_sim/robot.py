@@ -13,7 +13,7 @@ import tempfile
 from typing import Optional, Sequence, Tuple
 
 from lifespan_fea.tool import Tool
-from lifespan_sim.contacts import ContactSample, tool_contacts
+from lifespan_sim.contacts import ContactSample, snap_to_outline, tool_contacts
 from lifespan_sim.tool_body import tool_links
 from lifespan_sim.ur5e import EFFORT_NM, JOINTS, urdf as ur5e_urdf
 import numpy as np
@@ -127,11 +127,15 @@ class UR5eWithTool:
         return np.array(state[4]), rot
 
     def contacts(self, time: float) -> ContactSample:
-        """Return every contact on the tool now, in the tool frame."""
+        """Return every contact on the tool now, in the tool frame (on its outline)."""
         pos, rot = self.tool_pose()
         points = [c for c in self.client.getContactPoints(bodyA=self.body)
                   if c[2] != self.body]
-        return tool_contacts(points, self.tool_links, pos, rot, time)
+        sample = tool_contacts(points, self.tool_links, pos, rot, time)
+        if len(sample.points):
+            sample = ContactSample(time, snap_to_outline(sample.points, self.tool.solid),
+                                   sample.forces)
+        return sample
 
     def flange_wrench(self) -> np.ndarray:
         """Return the reaction wrench (fx, fy, fz, mx, my, mz) at the flange joint (raw)."""

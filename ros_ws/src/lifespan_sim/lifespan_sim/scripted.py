@@ -62,3 +62,46 @@ def compare_offsets(env, model: ToolModel, fractions=(-0.7, 0.0, 0.7), seed: int
         run = push_at_offset(env, u, seed)
         out[u] = (run['success'], run['steps'], estimate_rul(model, run['history']).rul)
     return out
+
+
+#: Door-Opening: open-loop action sequences (rotation about x, y, z per step), all from
+#: the ready-to-open pose. "press, pull and lift": press the handle straight down with the
+#: face above the lever, then pull, lifting as the handle comes back up; "press, then turn
+#: while pulling": the same, turning the tool by one step while it starts to pull; "turn
+#: to press (hook)": press the handle by turning the tool onto it instead of moving down.
+DOOR_STRATEGIES = {
+    'press, pull and lift': [[0, 0, -1], [0, -1, 0]] + [[0, -1, 0.5]] * 4,
+    'press, then turn while pulling': [[0, 0, -1], [1, -1, 0]] + [[0, -1, 0.5]] * 4,
+    'turn to press (hook)': [[-1, 0, 0], [0, -1, 0]] + [[0, -1, 0.5]] * 4,
+}
+
+
+def run_actions(env, actions, seed: int = 0) -> Dict[str, object]:
+    """
+    Run one episode of open-loop ``actions`` (stopping when the episode ends).
+
+    Returns ``{'success', 'steps', 'history', 'observations'}``.
+    """
+    obs, _ = env.reset(seed=seed)
+    observations, success, steps = [obs], False, 0
+    for steps, action in enumerate(actions, start=1):
+        obs, _, terminated, truncated, info = env.step(action)
+        observations.append(obs)
+        success = bool(info['task_success'])
+        if terminated or truncated:
+            break
+    return {'success': success, 'steps': steps, 'history': env.load_history(),
+            'observations': np.array(observations)}
+
+
+def compare_door_strategies(env, model: ToolModel, strategies=None, seed: int = 0):
+    """
+    RUL of the Door-Opening strategies (default :data:`DOOR_STRATEGIES`).
+
+    Returns ``{name: (success, steps, rul)}``.
+    """
+    out = {}
+    for name, actions in (strategies or DOOR_STRATEGIES).items():
+        run = run_actions(env, actions, seed)
+        out[name] = (run['success'], run['steps'], estimate_rul(model, run['history']).rul)
+    return out

@@ -4,12 +4,15 @@ sim_node: the simulated robot behind the ``reset`` / ``step`` services.
 A thin adapter over :class:`~lifespan_sim.sim_service.SimService`: requests become core
 calls and replies become messages, every float converted explicitly. Each step publishes
 the flange wrench (``~/wrench``, frame ``flange``), the joint states (``~/joint_states``),
-the object pose (``~/object_pose``) and the step's tool loads (``~/tool_loads``).
+the task's state and the step's tool loads (``~/tool_loads``). The task's state is the
+object pose (``~/object_pose``, Object-Moving) or the door and handle angles
+(``~/door_state``, a JointState with ``door_hinge`` and ``door_handle``, Door-Opening).
 """
 
 from geometry_msgs.msg import Point, PoseStamped, Vector3, Wrench, WrenchStamped
 from lifespan_interfaces.msg import LoadSample, LoadSamples, PointLoad
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
+from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv, DoorRandomization
 from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv, Randomization
 from lifespan_sim.sim_service import SimService
 from lifespan_sim.ur5e import JOINTS
@@ -19,7 +22,13 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-TASKS = ('object_moving',)
+#: task: (config class, env class, randomization class, randomized quantities)
+TASKS = {
+    'object_moving': (ObjectMovingConfig, ObjectMovingEnv, Randomization,
+                      ('tool_friction', 'floor_friction', 'object_mass_kg')),
+    'door_opening': (DoorOpeningConfig, DoorOpeningEnv, DoorRandomization,
+                     ('tool_friction', 'spring_scale')),
+}
 
 
 def _range(lo: float, hi: float, text: str) -> ParameterDescriptor:
@@ -44,45 +53,46 @@ class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__('sim_node', **kwargs)
         ro = ParameterDescriptor(read_only=True)
-        defaults = ObjectMovingConfig()
-        dr = defaults.randomization
         self.declare_parameter('task', 'object_moving', ParameterDescriptor(
-            description='object_moving (door_opening is not built yet)', read_only=True))
+            description='object_moving | door_opening', read_only=True))
+        task = self.get_parameter('task').value
+        if task not in TASKS:
+            raise ValueError('unknown task %r (available: %s)' % (task, ', '.join(TASKS)))
+        config_cls, env_cls, rand_cls, randomized = TASKS[task]
+        self.task = task
         self.declare_parameter('tool', 'tool1', ParameterDescriptor(
             description='built-in tool id or tool YAML path', read_only=True))
         self.declare_parameter('seed', 0, ro)
         self.declare_parameter('gui', False, ParameterDescriptor(
-            description='pybullet GUI (needs a display; only false is supported here)',
-            read_only=True))
+            description='pybullet GUI window (needs a display)', read_only=True))
+        defaults = config_cls()
+        dr = defaults.randomization
         self.declare_parameter('control_period_s', defaults.control_period_s,
                                _range(0.01, 2.0, 'control period (s)'))
         self.declare_parameter('physics_hz', defaults.physics_hz,
                                _range(60.0, 2000.0, 'physics rate (Hz)'))
-        for name, (lo, hi) in (('tool_friction', dr.tool_friction),
-                               ('floor_friction', dr.floor_friction),
-                               ('object_mass_kg', dr.object_mass_kg)):
+        for name in randomized:
+            lo, hi = getattr(dr, name)
             self.declare_parameter(name + '_min', lo, _range(0.0, 100.0, name + ' low'))
             self.declare_parameter(name + '_max', hi, _range(0.0, 100.0, name + ' high'))
         p = {n: self.get_parameter(n).value for n in (
-            'task', 'tool', 'seed', 'gui', 'control_period_s', 'physics_hz')}
-        if p['task'] not in TASKS:
-            raise ValueError('unknown task %r (available: %s)' % (p['task'], ', '.join(TASKS)))
-        if p['gui']:
-            raise ValueError('gui=true is not supported in this build (headless only)')
-        rand = Randomization(*[(self.get_parameter(n + '_min').value,
-                                self.get_parameter(n + '_max').value)
-                               for n in ('tool_friction', 'floor_friction', 'object_mass_kg')])
-        config = ObjectMovingConfig(tool=p['tool'], control_period_s=p['control_period_s'],
-                                    physics_hz=p['physics_hz'], randomization=rand)
-        self.env = ObjectMovingEnv(config)
+            'tool', 'seed', 'gui', 'control_period_s', 'physics_hz')}
+        rand = rand_cls(*[(self.get_parameter(n + '_min').value,
+                           self.get_parameter(n + '_max').value) for n in randomized])
+        config = config_cls(tool=p['tool'], control_period_s=p['control_period_s'],
+                            physics_hz=p['physics_hz'], randomization=rand)
+        self.env = env_cls(config, gui=bool(p['gui']))
         self.sim = SimService(self.env, seed=int(p['seed']))
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
         self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
-        self.object_pub = self.create_publisher(PoseStamped, '~/object_pose', 10)
+        if task == 'object_moving':
+            self.state_pub = self.create_publisher(PoseStamped, '~/object_pose', 10)
+        else:
+            self.state_pub = self.create_publisher(JointState, '~/door_state', 10)
         self.loads_pub = self.create_publisher(LoadSamples, '~/tool_loads', 10)
         self.create_service(ResetEpisode, 'reset', self._on_reset)
         self.create_service(StepEpisode, 'step', self._on_step)
-        self.get_logger().info('sim_node ready: %s with %s' % (p['task'], p['tool']))
+        self.get_logger().info('sim_node ready: %s with %s' % (task, p['tool']))
 
     def _on_reset(self, request, response):
         ok, message, obs = self.sim.reset(int(request.seed))
@@ -116,12 +126,18 @@ class SimNode(Node):
                         position=[float(q) for q in self.env.robot.joint_positions()])
         js.header.stamp = stamp
         self.joint_pub.publish(js)
-        pose = PoseStamped()
-        pose.header.stamp, pose.header.frame_id = stamp, 'world'
-        x, y = self.env.object_xy()
-        pose.pose.position = Point(x=float(x), y=float(y), z=float(self.env.plate_z))
-        pose.pose.orientation.w = 1.0
-        self.object_pub.publish(pose)
+        if self.task == 'object_moving':
+            state = PoseStamped()
+            state.header.frame_id = 'world'
+            x, y = self.env.object_xy()
+            state.pose.position = Point(x=float(x), y=float(y), z=float(self.env.plate_z))
+            state.pose.orientation.w = 1.0
+        else:
+            handle, door = self.env.angles()
+            state = JointState(name=['door_hinge', 'door_handle'],
+                               position=[float(door), float(handle)])
+        state.header.stamp = stamp
+        self.state_pub.publish(state)
         loads = LoadSamples(samples=response.loads)
         loads.header.stamp, loads.header.frame_id = stamp, 'tool'
         self.loads_pub.publish(loads)

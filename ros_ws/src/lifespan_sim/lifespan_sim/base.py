@@ -1,0 +1,132 @@
+"""
+What the tool-use tasks share: the simulator connection, the robot with its tool, the
+Cartesian move of one control period with contact recording, and the episode's history.
+
+A task subclasses :class:`ToolTaskEnv`, builds its scene in ``__init__`` after calling
+``super().__init__``, and calls :meth:`ToolTaskEnv.move` from ``step``.
+"""
+
+import os
+from typing import List, Optional, Sequence, Tuple
+
+import gymnasium as gym
+from lifespan_fea.history import LoadHistory
+from lifespan_fea.tool import load_tool
+from lifespan_sim.contacts import ContactSample
+from lifespan_sim.robot import UR5eWithTool
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+
+def samples_to_history(samples: Sequence[ContactSample]) -> LoadHistory:
+    """List of :class:`ContactSample` -> :class:`LoadHistory` (one sample per substep)."""
+    time = [s.time for s in samples]
+    counts = [len(s.points) for s in samples]
+    sample = np.repeat(np.arange(len(samples)), counts)
+    point = np.vstack([s.points for s in samples]) if samples else np.zeros((0, 3))
+    force = np.vstack([s.forces for s in samples]) if samples else np.zeros((0, 3))
+    return LoadHistory.from_arrays(time, sample, point, force)
+
+
+def check_action(action, size: int) -> np.ndarray:
+    """Return the action as ``size`` floats clipped to [-1, 1]; ValueError if malformed."""
+    a = np.asarray(action, dtype=float).reshape(-1)
+    if a.shape != (size,) or not np.all(np.isfinite(a)):
+        raise ValueError('action must be %d finite numbers, got %r' % (size, action))
+    return np.clip(a, -1.0, 1.0)
+
+
+class ToolTaskEnv(gym.Env):
+    """
+    Base of the task environments: one DIRECT pybullet client, a floor, the UR5e and tool.
+
+    :param tool: built-in tool id or tool YAML path (the FEA's file).
+    :param physics_hz: physics rate; the control period is set by the subclass's config.
+    :param render_mode: ``None`` or ``'rgb_array'`` (headless TinyRenderer).
+    :param gui: open pybullet's GUI window instead of a DIRECT client (needs a display).
+    """
+
+    metadata = {'render_modes': ['rgb_array'], 'render_fps': 4}
+    #: Width and height of ``render()`` images, pixels.
+    image_size = (320, 240)
+    #: Camera (eye, target) of ``render()``, world m.
+    camera: Tuple[Sequence[float], Sequence[float]] = ((0.25, -0.75, 0.7), (0.45, 0.0, 0.05))
+    #: Ease each move in and out (zero velocity at the ends of the control period), so
+    #: the tool does not hit what it already touches with a velocity step.
+    smooth_moves = False
+
+    def __init__(self, tool: str, physics_hz: float, render_mode: Optional[str] = None,
+                 gui: bool = False):
+        self.render_mode = render_mode
+        if gui and not os.environ.get('DISPLAY'):
+            raise ValueError('gui=True needs a display (DISPLAY is not set)')
+        self.client = c = BulletClient(
+            connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        c.setGravity(0.0, 0.0, -9.81)
+        c.setTimeStep(1.0 / physics_hz)
+        self.floor = c.createMultiBody(0, c.createCollisionShape(c.GEOM_PLANE))
+        self.tool = load_tool(tool)
+        self.robot = UR5eWithTool(c, self.tool)
+        self._dt = 1.0 / physics_hz
+        self._time = 0.0
+        self._steps = 0
+        self._done = True
+        self.history: List[ContactSample] = []
+
+    def move(self, waypoints: List[np.ndarray], substeps: int,
+             before_substep=None) -> Tuple[List[ContactSample], np.ndarray]:
+        """
+        Follow joint way-points over ``substeps`` physics steps, recording the contacts.
+
+        ``waypoints[0]`` is the current configuration; joint targets are interpolated
+        between way-points. ``before_substep`` (if given) is called before every physics
+        step (e.g. springs). Returns the step's contact samples and the flange wrench
+        (median over the substeps: pybullet's joint F/T sensor spikes on contact impacts,
+        bullet3#4486).
+        """
+        n_way = len(waypoints) - 1
+        loads, wrenches = [], []
+        for k in range(substeps):
+            f = (k + 1) / substeps
+            if self.smooth_moves:
+                f = 3.0 * f * f - 2.0 * f * f * f
+            pos = f * n_way
+            i = min(int(pos), n_way - 1)
+            self.robot.hold(waypoints[i] + (pos - i) * (waypoints[i + 1] - waypoints[i]))
+            if before_substep is not None:
+                before_substep()
+            self.client.stepSimulation()
+            self._time += self._dt
+            loads.append(self.robot.contacts(self._time))
+            wrenches.append(self.robot.flange_wrench())
+        self.history.extend(loads)
+        return loads, np.median(np.asarray(wrenches), axis=0)
+
+    def _begin_step(self, action, size: int) -> np.ndarray:
+        if self._done:
+            raise RuntimeError('step() after the episode ended: call reset()')
+        return check_action(action, size)
+
+    def render(self):
+        """Return an RGB image of the scene (headless TinyRenderer), or None."""
+        if self.render_mode != 'rgb_array':
+            return None
+        c = self.client
+        view = c.computeViewMatrix(list(self.camera[0]), list(self.camera[1]), [0, 0, 1])
+        proj = c.computeProjectionMatrixFOV(50, self.image_size[0] / self.image_size[1],
+                                            0.05, 5.0)
+        w, h, rgb, _, _ = c.getCameraImage(*self.image_size, view, proj,
+                                           renderer=c.ER_TINY_RENDERER)
+        return np.asarray(rgb, dtype=np.uint8).reshape(h, w, 4)[:, :, :3]
+
+    def load_history(self) -> LoadHistory:
+        """Return the episode's contact loads so far, as the FEA's input."""
+        return samples_to_history(self.history)
+
+    def close(self):
+        """Disconnect (safe to call twice)."""
+        if getattr(self, 'client', None) is not None:
+            self.robot.close()
+            self.client.disconnect()
+            self.client = None

@@ -1,0 +1,160 @@
+"""Door-Opening in pybullet: gymnasium API, determinism, latch, loads and strategies."""
+
+import math
+
+import gymnasium as gym
+from gymnasium.utils.env_checker import check_env
+from lifespan_sim.door_opening import (DOOR_FIXED, DoorOpeningConfig, DoorOpeningEnv,
+                                       DoorRandomization)
+from lifespan_sim.scripted import DOOR_STRATEGIES, run_actions
+import numpy as np
+import pytest
+
+PRESS_PULL = DOOR_STRATEGIES['press, pull and lift']
+
+
+@pytest.fixture
+def env():
+    e = DoorOpeningEnv(DoorOpeningConfig(randomization=DOOR_FIXED))
+    yield e
+    e.close()
+
+
+def test_gymnasium_check_env():
+    e = DoorOpeningEnv()
+    try:
+        check_env(e, skip_render_check=True)
+    finally:
+        e.close()
+
+
+def test_registered_id_and_double_close():
+    e = gym.make('lifespan/DoorOpening-v0', tool='tool2')
+    obs, _ = e.reset(seed=1)
+    assert obs.shape == (5,)
+    e.step(e.action_space.sample())
+    e.close()
+    e.close()
+
+
+def test_ready_pose_is_the_observation_origin(env):
+    obs, _ = env.reset(seed=0)
+    assert obs[0] == pytest.approx(0.0, abs=1e-3)      # rotation from the ready pose
+    assert np.allclose(obs[3:], 0.0, atol=1e-6)        # handle up, door shut
+    # The tool frame is where the ready pose puts it: the lever 1 mm off two faces.
+    pos, _ = env.robot.tool_pose()
+    assert np.allclose(pos, env._ready_position(), atol=2e-3)
+
+
+def test_the_latch_holds_the_door_until_the_handle_is_pressed(env):
+    env.reset(seed=0)
+    for _ in range(2):
+        obs, reward, _, _, info = env.step([0.0, -0.2, 0.0])     # pull without pressing
+    assert obs[4] < 0.01 and obs[3] < env.config.unlatch_rad and reward < 0.02
+    # The latch, not the door's spring (about 0.03 N m here), takes the 2.4 cm pull.
+    pull = np.mean([s['forces'][:, 1].sum() for s in info['loads']])   # lever on tool, +y
+    assert pull > 50.0
+
+
+def test_press_pull_opens_to_30_degrees_with_loads_in_the_plate(env):
+    run = run_actions(env, PRESS_PULL, seed=0)
+    obs = run['observations']
+    assert run['success'] and obs[-1, 4] >= math.radians(30.0)
+    assert obs[:, 3].max() > env.config.unlatch_rad            # pressed past the latch
+    h = run['history']
+    assert h.n_samples == run['steps'] * env.config.substeps and len(h.force) > 0
+    # Points on the tool (within the FEA's 2 mm tolerance) and inside the plate's thickness.
+    from shapely.geometry import Point
+    solid = env.tool.solid
+    assert max(solid.distance(Point(p[0], p[1])) for p in h.point) <= 0.002
+    assert np.all(np.abs(h.point[:, 2]) <= 0.5 * 0.006 + 1e-3)
+    # Loads are modest (the springs, the door's inertia) and mostly in the plate's plane.
+    magnitude = np.linalg.norm(h.force, axis=1)
+    assert np.median(magnitude) < 30.0
+    in_plane = np.linalg.norm(h.force[:, :2], axis=1).sum() / magnitude.sum()
+    assert in_plane > 0.7
+
+
+def test_same_seed_same_trajectory():
+    runs = []
+    for _ in range(2):
+        e = DoorOpeningEnv()
+        try:
+            e.reset(seed=5)
+            e.step([0.3, 0.2, -0.4])     # something else first: reset must undo it
+            run = run_actions(e, PRESS_PULL, seed=9)
+            runs.append((run['observations'], run['history'].force, e.params))
+        finally:
+            e.close()
+    assert np.array_equal(runs[0][0], runs[1][0]) and runs[0][2] == runs[1][2]
+    assert np.array_equal(runs[0][1], runs[1][1])
+
+
+def test_bad_actions_and_stepping_after_the_end(env):
+    env.reset(seed=0)
+    with pytest.raises(ValueError):
+        env.step([math.nan, 0.0, 0.0])
+    with pytest.raises(ValueError):
+        env.step([1.0, 0.0])
+    for _ in range(env.config.max_episode_steps):
+        _, _, term, trunc, _ = env.step([0.0, 0.0, 0.0])
+    assert trunc and not term
+    with pytest.raises(RuntimeError):
+        env.step([0.0, 0.0, 0.0])
+
+
+def test_renders_headless():
+    e = DoorOpeningEnv(render_mode='rgb_array')
+    try:
+        e.reset(seed=0)
+        img = e.render()
+        assert img.shape == (240, 320, 3) and img.dtype == np.uint8 and img.std() > 5
+    finally:
+        e.close()
+
+
+def test_randomization_is_seeded_and_in_range():
+    e = DoorOpeningEnv()
+    try:
+        seen = [e.reset(seed=s)[1]['params'] for s in range(5)]
+    finally:
+        e.close()
+    dr = e.config.randomization
+    for p in seen:
+        assert dr.tool_friction[0] <= p['tool_friction'] <= dr.tool_friction[1]
+        assert dr.spring_scale[0] <= p['spring_scale'] <= dr.spring_scale[1]
+    assert len({p['spring_scale'] for p in seen}) == 5
+
+
+def test_bad_configs_are_refused():
+    with pytest.raises(ValueError, match='tool4'):
+        DoorOpeningConfig(tool='tool4')
+    with pytest.raises(ValueError):
+        DoorOpeningConfig(control_period_s=0.0)
+    with pytest.raises(ValueError):
+        DoorOpeningConfig(max_rot_rad=-1.0)
+    with pytest.raises(ValueError):
+        DoorRandomization(tool_friction=(0.4, 0.2))
+
+
+@pytest.fixture(scope='module')
+def fea_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp('fea-cache')
+
+
+def test_scripted_strategies_succeed_and_differ_in_rul(fea_cache):
+    """Every strategy opens the door with each tool of the task; lives differ >= 2x."""
+    from lifespan_fea.rul import ToolModel
+    from lifespan_sim.scripted import compare_door_strategies
+    ratios = {}
+    for tool_id in ('tool1', 'tool2', 'tool3'):
+        e = DoorOpeningEnv(DoorOpeningConfig(tool=tool_id))
+        try:
+            result = compare_door_strategies(e, ToolModel.from_id(tool_id, cache_dir=fea_cache))
+        finally:
+            e.close()
+        assert all(success for success, _, _ in result.values()), (tool_id, result)
+        ruls = [rul for _, _, rul in result.values()]
+        assert all(np.isfinite(ruls)) and min(ruls) > 0, (tool_id, result)
+        ratios[tool_id] = max(ruls) / min(ruls)
+    assert max(ratios.values()) >= 2.0, ratios
