@@ -1,68 +1,95 @@
 """
 Simulator cost per step next to one SAC update (batch 32), measured in the same run.
 
-Object-Moving (Door-Opening is not built yet): env steps/s and physics substeps/s with
-contact recording, then a stable-baselines3 SAC (default MLP, CPU) gradient step on a
-batch of 32. Run: env/run.sh python scripts/sim_bench.py
+For both tasks: env steps/s and physics substeps/s with contact recording (random actions
+around a task-solving direction), the share of a step spent in pybullet's physics alone,
+then a stable-baselines3 SAC (default MLP, CPU, one torch thread) gradient step on a batch
+of 32. Run: env/run.sh python scripts/sim_bench.py
 """
 
+import platform
 import time
 
+from lifespan_sim.door_opening import DoorOpeningEnv
 from lifespan_sim.object_moving import ObjectMovingEnv
+from lifespan_sim.scripted import DOOR_STRATEGIES
 import numpy as np
 from stable_baselines3 import SAC
+from stable_baselines3.common.logger import configure
 import torch
 
 
-def bench_env(n_episodes: int = 5) -> tuple:
-    env = ObjectMovingEnv()
+def bench_env(env, policy, n_episodes: int = 5) -> dict:
     rng = np.random.default_rng(0)
     steps, t_step, t_reset = 0, 0.0, 0.0
     for ep in range(n_episodes):
         t0 = time.perf_counter()
         env.reset(seed=ep)
         t_reset += time.perf_counter() - t0
-        done = False
+        done, k = False, 0
         while not done:
+            action = policy(k, rng)
             t0 = time.perf_counter()
-            _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 2) * 0.3 + [0.7, 0.0])
+            _, _, term, trunc, _ = env.step(action)
             t_step += time.perf_counter() - t0
-            steps += 1
+            steps, k = steps + 1, k + 1
             done = term or trunc
-    substeps = steps * env.config.substeps
-    env.close()
-    return steps / t_step, substeps / t_step, t_step / steps, t_reset / n_episodes
+    # Physics alone: the same number of substeps of stepSimulation, scene at rest.
+    env.reset(seed=0)
+    n_sub = steps * env.config.substeps
+    t0 = time.perf_counter()
+    for _ in range(n_sub):
+        env.client.stepSimulation()
+    t_phys = time.perf_counter() - t0
+    return {'steps_s': steps / t_step, 'substeps_s': n_sub / t_step,
+            'ms_step': 1e3 * t_step / steps, 'ms_reset': 1e3 * t_reset / n_episodes,
+            'physics_share': t_phys / t_step}
 
 
-def bench_sac(n_updates: int = 200) -> float:
+def bench_sac(obs_size: int, action_size: int, n_updates: int = 200) -> float:
     torch.set_num_threads(1)
-    env = ObjectMovingEnv()
+    env = ObjectMovingEnv() if obs_size == 4 else DoorOpeningEnv()
     model = SAC('MlpPolicy', env, batch_size=32, learning_starts=0, verbose=0, seed=0,
                 device='cpu')
     rng = np.random.default_rng(0)
-    obs = np.zeros(4, dtype=np.float32)
-    for _ in range(256):      # a replay buffer of synthetic transitions is enough to time updates
-        nxt = rng.normal(size=4).astype(np.float32)
-        model.replay_buffer.add(obs[None], nxt[None], rng.uniform(-1, 1, (1, 2)),
+    obs = np.zeros(obs_size, dtype=np.float32)
+    for _ in range(256):      # synthetic transitions are enough to time updates
+        nxt = rng.normal(size=obs_size).astype(np.float32)
+        model.replay_buffer.add(obs[None], nxt[None], rng.uniform(-1, 1, (1, action_size)),
                                 np.array([-1.0]), np.array([False]), [{}])
         obs = nxt
-    from stable_baselines3.common.logger import configure
     model.set_logger(configure(None, []))
     model.train(gradient_steps=5, batch_size=32)
     t0 = time.perf_counter()
     model.train(gradient_steps=n_updates, batch_size=32)
     env.close()
-    return (time.perf_counter() - t0) / n_updates
+    return 1e3 * (time.perf_counter() - t0) / n_updates
 
 
 def main() -> None:
-    sps, subs, t_step, t_reset = bench_env()
-    t_sac = bench_sac()
-    print('Object-Moving: %.1f env steps/s, %.0f physics substeps/s with contact recording'
-          % (sps, subs))
-    print('  %.2f ms per env step, %.2f ms per reset' % (t_step * 1e3, t_reset * 1e3))
-    print('SAC update (SB3, batch 32, 1 torch thread): %.2f ms' % (t_sac * 1e3))
-    print('simulator / SAC update per step: %.1fx (goal: <= 0.25x)' % (t_step / t_sac))
+    door_plan = DOOR_STRATEGIES['press, pull and lift']
+    tasks = {
+        'Object-Moving': (ObjectMovingEnv, 4, 2,
+                          lambda k, rng: rng.uniform(-1, 1, 2) * 0.3 + [0.7, 0.0]),
+        'Door-Opening': (DoorOpeningEnv, 5, 3,
+                         lambda k, rng: np.clip(np.asarray(door_plan[min(k, 5)], float)
+                                                + rng.uniform(-0.1, 0.1, 3), -1, 1)),
+    }
+    print('machine: %s, %s, torch %s' % (platform.processor() or platform.machine(),
+                                         platform.python_version(), torch.__version__))
+    for name, (cls, n_obs, n_act, policy) in tasks.items():
+        env = cls()
+        r = bench_env(env, policy)
+        substeps = env.config.substeps
+        env.close()
+        sac = bench_sac(n_obs, n_act)
+        print('%s (%d substeps/step): %.1f env steps/s, %.0f physics substeps/s with '
+              'contact recording' % (name, substeps, r['steps_s'], r['substeps_s']))
+        print('  %.2f ms per env step (physics alone %.0f%%), %.2f ms per reset'
+              % (r['ms_step'], 100 * r['physics_share'], r['ms_reset']))
+        print('  SAC update (SB3, batch 32, 1 torch thread): %.2f ms' % sac)
+        print('  simulator / SAC update per step: %.2fx (goal: <= 0.25x)'
+              % (r['ms_step'] / sac))
 
 
 if __name__ == '__main__':

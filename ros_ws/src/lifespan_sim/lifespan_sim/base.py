@@ -1,6 +1,8 @@
 """
-What the tool-use tasks share: the simulator connection, the robot with its tool, the
-Cartesian move of one control period with contact recording, and the episode's history.
+What the tool-use tasks share.
+
+The simulator connection, the robot with its tool, the Cartesian move of one control
+period with contact recording, and the episode's history.
 
 A task subclasses :class:`ToolTaskEnv`, builds its scene in ``__init__`` after calling
 ``super().__init__``, and calls :meth:`ToolTaskEnv.move` from ``step``.
@@ -86,7 +88,7 @@ class ToolTaskEnv(gym.Env):
         bullet3#4486).
         """
         n_way = len(waypoints) - 1
-        loads, wrenches = [], []
+        recorder, wrenches = self.robot.recorder(), []
         for k in range(substeps):
             f = (k + 1) / substeps
             if self.smooth_moves:
@@ -98,8 +100,9 @@ class ToolTaskEnv(gym.Env):
                 before_substep()
             self.client.stepSimulation()
             self._time += self._dt
-            loads.append(self.robot.contacts(self._time))
+            self.robot.record_contacts(recorder, self._time)
             wrenches.append(self.robot.flange_wrench())
+        loads = recorder.samples()
         self.history.extend(loads)
         return loads, np.median(np.asarray(wrenches), axis=0)
 

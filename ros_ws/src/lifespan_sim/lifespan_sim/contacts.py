@@ -13,11 +13,10 @@ them; points farther off are left as they are and the FEA rejects them with an e
 """
 
 from dataclasses import dataclass
-from typing import Iterable, List, Sequence, Tuple
+from typing import Iterable, Sequence, Tuple
 
 import numpy as np
 import shapely
-from shapely.geometry import Point
 
 #: Contact points up to this far outside the tool's outline are moved onto it, m.
 SNAP_M = 0.005
@@ -45,6 +44,70 @@ def world_to_frame(position: Sequence[float], rotation: np.ndarray,
     return p, v
 
 
+def _force_rows(contact_points: Iterable[tuple], links: set) -> list:
+    """Rows (point on A (3), force on the tool (3)) of the tool links' contacts, world."""
+    rows = []
+    for c in contact_points:
+        if c[3] in links:
+            n, f1, f2 = c[7], c[11], c[13]
+            fn, t1, t2 = c[9], c[10], c[12]
+            force = (n[0] * fn + f1[0] * t1 + f2[0] * t2, n[1] * fn + f1[1] * t1 + f2[1] * t2,
+                     n[2] * fn + f1[2] * t1 + f2[2] * t2)
+            if force != (0.0, 0.0, 0.0):
+                rows.append((*c[5], *force))
+    return rows
+
+
+class ContactRecorder:
+    """
+    Collects the tool's contacts substep by substep; converts them in one batch.
+
+    Per substep only the raw pybullet rows and the tool pose are kept; the change to the
+    tool frame and the snapping onto the outline run once per control period (they cost
+    more than the physics step when done per substep).
+
+    :param tool_links: pybullet link indices of the tool.
+    :param solid: the tool's shapely polygon, for :func:`snap_to_outline` (or None).
+    """
+
+    def __init__(self, tool_links: Sequence[int], solid=None):
+        self.links = set(tool_links)
+        self.solid = solid
+        self._times, self._poses, self._rows = [], [], []
+
+    def add(self, time: float, tool_position: Sequence[float], tool_rotation: np.ndarray,
+            contact_points: Iterable[tuple]) -> None:
+        """Record one substep's ``getContactPoints(bodyA=robot)`` results."""
+        self._times.append(time)
+        self._poses.append((tool_position, tool_rotation))
+        self._rows.append(_force_rows(contact_points, self.links))
+
+    def samples(self) -> list:
+        """Return the recorded substeps as :class:`ContactSample` (tool frame); clear."""
+        counts = [len(r) for r in self._rows]
+        out = []
+        if sum(counts):
+            rows = np.array([row for r in self._rows for row in r], dtype=float)
+            which = np.repeat(np.arange(len(counts)), counts)
+            pos = np.array([p for p, _ in self._poses], dtype=float)[which]
+            rot = np.array([r for _, r in self._poses], dtype=float)[which]
+            # Row vector times R: world -> tool frame for each contact.
+            points = np.einsum('ki,kij->kj', rows[:, :3] - pos, rot)
+            forces = np.einsum('ki,kij->kj', rows[:, 3:], rot)
+            if self.solid is not None:
+                points = snap_to_outline(points, self.solid)
+            bounds = np.concatenate([[0], np.cumsum(counts)])
+        empty = np.zeros((0, 3))
+        for i, t in enumerate(self._times):
+            if counts[i]:
+                sl = slice(bounds[i], bounds[i + 1])
+                out.append(ContactSample(t, points[sl], forces[sl]))
+            else:
+                out.append(ContactSample(t, empty, empty))
+        self._times, self._poses, self._rows = [], [], []
+        return out
+
+
 def tool_contacts(contact_points: Iterable[tuple], tool_links: Sequence[int],
                   tool_position: Sequence[float], tool_rotation: np.ndarray,
                   time: float) -> ContactSample:
@@ -53,23 +116,9 @@ def tool_contacts(contact_points: Iterable[tuple], tool_links: Sequence[int],
 
     Contacts of non-tool links are skipped; contacts with zero force are kept out.
     """
-    links = set(tool_links)
-    pts: List[Sequence[float]] = []
-    forces: List[np.ndarray] = []
-    for c in contact_points:
-        if c[3] not in links:
-            continue
-        normal = np.asarray(c[7]) * c[9]
-        friction = np.asarray(c[11]) * c[10] + np.asarray(c[13]) * c[12]
-        force = normal + friction
-        if not np.any(force):
-            continue
-        pts.append(c[5])
-        forces.append(force)
-    if not pts:
-        return ContactSample(time, np.zeros((0, 3)), np.zeros((0, 3)))
-    p, f = world_to_frame(tool_position, tool_rotation, np.asarray(pts), np.asarray(forces))
-    return ContactSample(time, p, f)
+    recorder = ContactRecorder(tool_links)
+    recorder.add(time, tool_position, tool_rotation, contact_points)
+    return recorder.samples()[0]
 
 
 def snap_to_outline(points: np.ndarray, solid, max_m: float = SNAP_M) -> np.ndarray:
@@ -81,10 +130,15 @@ def snap_to_outline(points: np.ndarray, solid, max_m: float = SNAP_M) -> np.ndar
     pts = np.array(points, dtype=float, copy=True)
     if len(pts) == 0:
         return pts
-    inside = shapely.contains_xy(solid, pts[:, 0], pts[:, 1])
-    for i in np.flatnonzero(~inside):
-        p = Point(pts[i, 0], pts[i, 1])
-        if solid.distance(p) <= max_m:
-            q = solid.boundary.interpolate(solid.boundary.project(p))
-            pts[i, 0], pts[i, 1] = q.x, q.y
+    outside = ~shapely.contains_xy(solid, pts[:, 0], pts[:, 1])
+    if not outside.any():
+        return pts
+    idx = np.flatnonzero(outside)
+    geoms = shapely.points(pts[idx, :2])
+    near = shapely.distance(solid, geoms) <= max_m
+    if near.any():
+        boundary = solid.boundary
+        on = shapely.line_interpolate_point(
+            boundary, shapely.line_locate_point(boundary, geoms[near]))
+        pts[idx[near], :2] = shapely.get_coordinates(on)
     return pts

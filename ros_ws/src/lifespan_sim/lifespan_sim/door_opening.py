@@ -13,9 +13,10 @@ pointing +x), so pressing (-z) and pulling (-y) both lie in the plate's plane. T
 points from its pivot towards the hinge and passes through a gap of the tool (the frame's
 hole of Tool1/Tool2, the gap beside Tool3's stem). In the ready-to-open pose the lever
 sits 1 mm from the face that presses it and from the face that pulls it
-(``READY_POSES``). Tool4 has no such gap (``UNSUITED``); the paper uses Tool1 and Tool2. As the door turns, the lever turns with it about z, so part of the pulling
-load leaves the plate's plane (up to sin 30 deg of it): the FEA reports that share as
-``out_of_plane_fraction`` and drops it (plane stress).
+(``READY_POSES``). Tool4 has no such gap (``UNSUITED``); the paper uses Tool1 and Tool2.
+As the door turns, the lever turns with it about z, so part of the pulling load leaves
+the plate's plane (up to sin 30 deg of it, plus friction along the lever): the FEA
+reports that share as ``out_of_plane_fraction`` and drops it (plane stress).
 
 - action (3,): rotation about world x, translation along world y and z, in [-1, 1]^3
   times ``max_rot_rad`` and ``max_step_m``; moves are eased in and out;

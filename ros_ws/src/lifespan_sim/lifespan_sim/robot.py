@@ -13,9 +13,9 @@ import tempfile
 from typing import Optional, Sequence, Tuple
 
 from lifespan_fea.tool import Tool
-from lifespan_sim.contacts import ContactSample, snap_to_outline, tool_contacts
+from lifespan_sim.contacts import ContactRecorder, ContactSample
 from lifespan_sim.tool_body import tool_links
-from lifespan_sim.ur5e import EFFORT_NM, JOINTS, urdf as ur5e_urdf
+from lifespan_sim.ur5e import EFFORT_NM, JOINTS, solve_ik, urdf as ur5e_urdf
 import numpy as np
 
 # Flange pointing down (z = -world z), tool +y along world +x: columns are the tool axes.
@@ -65,6 +65,9 @@ class UR5eWithTool:
                  folder: Optional[pathlib.Path] = None):
         self.client = client
         self.tool = tool
+        self.base_position = np.asarray(base_position, dtype=float)
+        self._tip = np.eye(4)
+        self._tip[2, 3] = holder_m
         self._tmp = None
         if folder is None:
             self._tmp = tempfile.TemporaryDirectory(prefix='lifespan_sim_')
@@ -79,11 +82,11 @@ class UR5eWithTool:
         self.joints = [names.index(n) for n in JOINTS]
         self.ft_joint = names.index('flange_ft_joint')
         self.mount_link = names.index('tool_mount_joint')
-        self.tool_links = [j for j, n in enumerate(names) if n.startswith('tool_region_')]
+        self.tool_links = [names.index('tool_body_joint')]
         client.enableJointForceTorqueSensor(self.body, self.ft_joint, True)
         lower = [client.getJointInfo(self.body, j)[8] for j in self.joints]
         upper = [client.getJointInfo(self.body, j)[9] for j in self.joints]
-        self._limits = (lower, upper)
+        self._limits = (np.array(lower), np.array(upper))
 
     def set_tool_friction(self, mu: float) -> None:
         """Set the lateral friction coefficient of every tool region."""
@@ -108,11 +111,25 @@ class UR5eWithTool:
 
     def ik(self, position: Sequence[float], rotation: np.ndarray = DOWN_FORWARD,
            rest: Optional[Sequence[float]] = None) -> np.ndarray:
-        """Solve for joint angles that put the tool frame at ``position``, ``rotation``."""
+        """
+        Solve for joint angles that put the tool frame at ``position``, ``rotation``.
+
+        Newton's method on the DH model from ``rest`` (the nearby previous configuration)
+        first; pybullet's solver (with ``rest`` as its rest pose) if that does not converge
+        or leaves the joint limits.
+        """
+        if rest is not None:
+            target = np.eye(4)
+            target[:3, :3] = rotation
+            target[:3, 3] = np.asarray(position, dtype=float) - self.base_position
+            q, converged = solve_ik(target, rest, self._tip)
+            if converged and np.all(q >= self._limits[0]) and np.all(q <= self._limits[1]):
+                return q
         kwargs = {}
         if rest is not None:
-            kwargs = {'lowerLimits': self._limits[0], 'upperLimits': self._limits[1],
-                      'jointRanges': [u - lo for lo, u in zip(*self._limits)],
+            kwargs = {'lowerLimits': self._limits[0].tolist(),
+                      'upperLimits': self._limits[1].tolist(),
+                      'jointRanges': (self._limits[1] - self._limits[0]).tolist(),
                       'restPoses': list(rest)}
         q = self.client.calculateInverseKinematics(
             self.body, self.mount_link, list(position), rotation_to_quaternion(rotation),
@@ -126,16 +143,24 @@ class UR5eWithTool:
         rot = np.array(self.client.getMatrixFromQuaternion(state[5])).reshape(3, 3)
         return np.array(state[4]), rot
 
+    def record_contacts(self, recorder: ContactRecorder, time: float) -> None:
+        """Add every contact on the tool now to ``recorder`` (see :meth:`recorder`)."""
+        state = self.client.getLinkState(self.body, self.mount_link,
+                                         computeForwardKinematics=True)
+        rot = self.client.getMatrixFromQuaternion(state[5])
+        recorder.add(time, state[4], np.reshape(rot, (3, 3)),
+                     [c for c in self.client.getContactPoints(bodyA=self.body)
+                      if c[2] != self.body])
+
+    def recorder(self) -> ContactRecorder:
+        """Return a recorder of this tool's contacts (points snapped onto its outline)."""
+        return ContactRecorder(self.tool_links, self.tool.solid)
+
     def contacts(self, time: float) -> ContactSample:
         """Return every contact on the tool now, in the tool frame (on its outline)."""
-        pos, rot = self.tool_pose()
-        points = [c for c in self.client.getContactPoints(bodyA=self.body)
-                  if c[2] != self.body]
-        sample = tool_contacts(points, self.tool_links, pos, rot, time)
-        if len(sample.points):
-            sample = ContactSample(time, snap_to_outline(sample.points, self.tool.solid),
-                                   sample.forces)
-        return sample
+        recorder = self.recorder()
+        self.record_contacts(recorder, time)
+        return recorder.samples()[0]
 
     def flange_wrench(self) -> np.ndarray:
         """Return the reaction wrench (fx, fy, fz, mx, my, mz) at the flange joint (raw)."""

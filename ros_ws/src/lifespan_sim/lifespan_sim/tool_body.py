@@ -4,8 +4,8 @@ The tool as simulated bodies, built from the same tool YAML the FEA reads.
 Every convex region becomes a convex mesh (its polygon extruded by its thickness, centred
 on the plate's mid-plane) in the tool frame of DESIGN.md: origin at the centre of the
 mount, the plate in x-y, z normal to it. The meshes are written as OBJ files and added to
-the robot URDF as links fixed to the flange, so that robot and tool are one multibody and
-the flange joint's force/torque sensor measures the tool's wrench.
+the robot URDF as one link fixed to the flange, so that robot and tool are one multibody
+and the flange joint's force/torque sensor measures the tool's wrench.
 """
 
 import pathlib
@@ -32,34 +32,39 @@ def region_obj(polygon, thickness_m: float) -> str:
 def tool_links(tool: Tool, folder: pathlib.Path, parent: str = 'tool_mount',
                rgba: str = '0.85 0.45 0.1 1') -> str:
     """
-    URDF links and fixed joints of the tool's regions, meshes written to ``folder``.
+    URDF link ``tool_body`` (fixed to ``parent``), one convex mesh per region.
 
-    Link ``tool_region_<i>`` has its frame at the tool frame; masses come from the
-    material density and each region's area and thickness.
+    The link's frame is the tool frame. Its collision shape is the compound of the regions'
+    convex meshes (one link, not one per region: the fillets' many small regions would
+    otherwise make physics and inverse kinematics several times slower). Mass and centre
+    of mass come from the material density and each region's area and thickness.
     """
     folder.mkdir(parents=True, exist_ok=True)
     density = tool.material.density_kg_m3
-    parts: List[str] = []
+    shapes: List[str] = []
+    mass, moment = 0.0, np.zeros(2)
     for i, region in enumerate(tool.regions):
         obj = folder / ('%s_region_%d.obj' % (tool.name, i))
         obj.write_text(region_obj(region.polygon, region.thickness_m))
         pts = np.asarray(region.polygon)
         x, y = pts[:, 0], pts[:, 1]
         area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-        mass = max(density * area * region.thickness_m, 1e-4)
-        cx, cy = float(x.mean()), float(y.mean())
-        inertia = mass * 1e-4
+        m = density * area * region.thickness_m
+        mass += m
+        moment += m * np.array([x.mean(), y.mean()])
         mesh = '<geometry><mesh filename="%s" scale="1 1 1"/></geometry>' % obj
-        parts.append(
-            '  <link name="tool_region_%d">\n'
+        shapes.append('    <visual>%s<material name="tool"><color rgba="%s"/></material>'
+                      '</visual>\n    <collision>%s</collision>\n' % (mesh, rgba, mesh))
+    mass = max(mass, 1e-4)
+    cx, cy = moment / mass
+    inertia = mass * 1e-4
+    return ('  <link name="tool_body">\n'
             '    <inertial><origin xyz="%.6g %.6g 0"/><mass value="%.6g"/>'
             '<inertia ixx="%.3g" ixy="0" ixz="0" iyy="%.3g" iyz="0" izz="%.3g"/></inertial>\n'
-            '    <visual>%s<material name="tool"><color rgba="%s"/></material></visual>\n'
-            '    <collision>%s</collision>\n'
+            '%s'
             '  </link>\n'
-            '  <joint name="tool_region_%d_joint" type="fixed">\n'
-            '    <parent link="%s"/><child link="tool_region_%d"/>\n'
+            '  <joint name="tool_body_joint" type="fixed">\n'
+            '    <parent link="%s"/><child link="tool_body"/>\n'
             '    <origin xyz="0 0 0" rpy="0 0 0"/>\n'
-            '  </joint>\n' % (i, cx, cy, mass, inertia, inertia, inertia, mesh, rgba, mesh,
-                              i, parent, i))
-    return ''.join(parts)
+            '  </joint>\n'
+            % (cx, cy, mass, inertia, inertia, inertia, ''.join(shapes), parent))

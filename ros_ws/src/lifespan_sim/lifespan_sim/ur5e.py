@@ -129,3 +129,48 @@ def urdf() -> str:
                  '  </joint>\n' % _origin(_fixed(5)))
     parts.append('</robot>\n')
     return ''.join(parts)
+
+
+def _rotation_error(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Return the rotation vector (axis * angle) taking ``r`` onto ``r_target``."""
+    e = r_target @ r.T
+    cos = max(-1.0, min(1.0, 0.5 * (np.trace(e) - 1.0)))
+    vee = 0.5 * np.array([e[2, 1] - e[1, 2], e[0, 2] - e[2, 0], e[1, 0] - e[0, 1]])
+    angle = math.acos(cos)
+    if angle < 1e-9:
+        return vee
+    if math.pi - angle < 1e-6:      # half-turn: the axis from the symmetric part
+        axis = np.sqrt(np.maximum(np.diag(e) + 1.0, 0.0) / 2.0)
+        return axis * angle
+    return vee * (angle / math.sin(angle))
+
+
+def solve_ik(target: np.ndarray, q_start: Sequence[float], tip: np.ndarray = np.eye(4),
+             max_iterations: int = 30, tolerance: float = 1e-7,
+             damping: float = 1e-6) -> Tuple[np.ndarray, bool]:
+    """
+    Damped Newton inverse kinematics by the DH table, from a nearby start.
+
+    ``target`` is the base-frame pose (4x4) of the frame ``tip`` (a fixed flange-to-frame
+    transform, e.g. a tool holder). Returns ``(q, converged)``; converged means the norm of
+    the stacked position (m) and rotation (rad) errors is below ``tolerance``. With the
+    start at the previous way-point a few iterations suffice.
+    """
+    q = np.array(q_start, dtype=float)
+    for _ in range(max_iterations):
+        frames = [np.eye(4)]
+        for i in range(6):
+            frames.append(frames[-1] @ dh_matrix(i, q[i]))
+        end = frames[-1] @ tip
+        err = np.concatenate([target[:3, 3] - end[:3, 3],
+                              _rotation_error(target[:3, :3], end[:3, :3])])
+        if float(err @ err) < tolerance * tolerance:
+            return q, True
+        jac = np.empty((6, 6))
+        for i in range(6):
+            z, r = frames[i][:3, 2], end[:3, 3] - frames[i][:3, 3]
+            jac[:3, i] = (z[1] * r[2] - z[2] * r[1], z[2] * r[0] - z[0] * r[2],
+                          z[0] * r[1] - z[1] * r[0])
+            jac[3:, i] = z
+        q = q + np.linalg.solve(jac.T @ jac + damping * np.eye(6), jac.T @ err)
+    return q, False

@@ -159,3 +159,35 @@ def test_scripted_strategies_succeed_and_differ_in_rul(fea_cache):
         assert all(np.isfinite(ruls)) and min(ruls) > 0
         ratios[tool_id] = max(ruls) / min(ruls)
     assert max(ratios.values()) >= 2.0, ratios
+
+
+def test_newton_ik_reaches_poses_near_the_start(rng):
+    from lifespan_sim.ur5e import solve_ik
+    tip = np.eye(4)
+    tip[2, 3] = 0.15
+    for _ in range(50):
+        q0 = rng.uniform(-2.5, 2.5, 6)
+        q_goal = q0 + rng.uniform(-0.2, 0.2, 6)
+        target = forward_kinematics(q_goal) @ tip
+        q, ok = solve_ik(target, q0, tip)
+        assert ok
+        reached = forward_kinematics(q) @ tip
+        assert np.allclose(reached[:3, 3], target[:3, 3], atol=1e-5)
+        assert np.allclose(reached[:3, :3], target[:3, :3], atol=1e-5)
+
+
+def test_contact_points_just_off_the_outline_are_snapped_onto_it(rng):
+    from lifespan_sim.contacts import snap_to_outline
+    from shapely.geometry import Point
+    solid = load_tool('tool1').solid
+    pts = np.column_stack([rng.uniform(-0.07, 0.07, 400), rng.uniform(-0.03, 0.18, 400),
+                           rng.uniform(-0.003, 0.003, 400)])
+    out = snap_to_outline(pts, solid, max_m=0.005)
+    assert np.array_equal(out[:, 2], pts[:, 2])
+    for p, q in zip(pts, out):
+        d = solid.distance(Point(p[0], p[1]))
+        if d == 0.0 or d > 0.005:
+            assert np.array_equal(p, q)                 # inside, or too far: unchanged
+        else:
+            assert solid.distance(Point(q[0], q[1])) < 1e-9
+            assert np.linalg.norm(q[:2] - p[:2]) == pytest.approx(d, rel=1e-6, abs=1e-9)
