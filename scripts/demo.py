@@ -5,6 +5,8 @@ The project's main job as it stands: the lifespan pipeline end to end through th
    executor with a real RMW. A client drives three scripted strategies (front-face pushes
    at different places on the face) through ``reset`` / ``step``, collects the tool loads
    from every step reply and asks ``estimate_rul`` for the tool's RUL under each episode.
+   Then the same for Door-Opening (sim_node with task door_opening): three scripted ways
+   of pressing the handle and pulling the door open, with Tool1 and Tool2.
 2. Reference pushes: for every built-in tool a front and a side push (480 samples) go to
    ``estimate_rul``; heat-maps (stress at the peak, damage, RUL) are written to out/demo/.
 3. Three executions of one physical tool are recorded in a damage ledger through
@@ -22,7 +24,7 @@ from lifespan_fea.fea_node import FeaNode, history_to_msgs
 from lifespan_fea.pushes import push_history
 from lifespan_fea.tool import load_tool
 from lifespan_interfaces.srv import EstimateRul, RecordExecution, ResetEpisode, StepEpisode
-from lifespan_sim.scripted import front_face, offset_policy
+from lifespan_sim.scripted import DOOR_STRATEGIES, front_face, offset_policy
 from lifespan_sim.sim_node import SimNode
 import numpy as np
 import rclpy
@@ -87,6 +89,44 @@ def simulated_strategies(context, executor, client, estimate) -> int:
     return 0
 
 
+def door_strategies(context, executor, client, estimate) -> int:
+    """Scripted Door-Opening episodes through sim_node (task door_opening), RUL too."""
+    reset = client.create_client(ResetEpisode, 'reset')
+    step = client.create_client(StepEpisode, 'step')
+    print('\nDoor-Opening in pybullet through sim_node reset/step, RUL through estimate_rul')
+    print('%-7s %-32s %8s %6s %10s %12s' % ('tool', 'strategy', 'success', 'steps',
+                                            'door (deg)', 'RUL'))
+    for tool_id in ('tool1', 'tool2'):
+        sim = SimNode(context=context, parameter_overrides=[
+            Parameter('tool', value=tool_id), Parameter('task', value='door_opening')])
+        executor.add_node(sim)
+        try:
+            reset.wait_for_service(timeout_sec=10.0)
+            for name, actions in DOOR_STRATEGIES.items():
+                call(reset, ResetEpisode.Request(seed=0))
+                history, steps = [], 0
+                for action in actions:
+                    reply = call(step, StepEpisode.Request(action=[float(a) for a in action]))
+                    if not reply.success:
+                        print('step: %s' % reply.message)
+                        return 1
+                    steps += 1
+                    history.extend(reply.loads)
+                    if reply.terminated or reply.truncated:
+                        break
+                rul = call(estimate, EstimateRul.Request(tool=tool_id, history=history))
+                if not rul.success:
+                    print('estimate_rul: %s' % rul.message)
+                    return 1
+                print('%-7s %-32s %8s %6d %10.1f %12.4g' % (
+                    tool_id, name, reply.task_success, steps,
+                    np.degrees(reply.observation[4]), rul.rul))
+        finally:
+            executor.remove_node(sim)
+            sim.destroy_node()
+    return 0
+
+
 def main() -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     context = Context()
@@ -106,6 +146,8 @@ def main() -> int:
     try:
         estimate.wait_for_service(timeout_sec=10.0)
         if simulated_strategies(context, executor, client, estimate) != 0:
+            return 1
+        if door_strategies(context, executor, client, estimate) != 0:
             return 1
         print('\nRUL (executions left) of each tool under one reference push, via estimate_rul')
         print('%-15s %14s %14s %10s %9s' % ('tool', 'front push', 'side push', 'ratio',

@@ -57,6 +57,8 @@ class ToolTaskEnv(gym.Env):
     #: Ease each move in and out (zero velocity at the ends of the control period), so
     #: the tool does not hit what it already touches with a velocity step.
     smooth_moves = False
+    #: Called with the substep index after every physics substep (e.g. to film), or None.
+    substep_hook = None
 
     def __init__(self, tool: str, physics_hz: float, render_mode: Optional[str] = None,
                  gui: bool = False):
@@ -102,6 +104,8 @@ class ToolTaskEnv(gym.Env):
             self._time += self._dt
             self.robot.record_contacts(recorder, self._time)
             wrenches.append(self.robot.flange_wrench())
+            if self.substep_hook is not None:
+                self.substep_hook(k)
         loads = recorder.samples()
         self.history.extend(loads)
         return loads, np.median(np.asarray(wrenches), axis=0)

@@ -144,7 +144,7 @@ class DoorOpeningEnv(ToolTaskEnv):
     """The Door-Opening task as a gymnasium environment (see the module docstring)."""
 
     metadata = {'render_modes': ['rgb_array'], 'render_fps': 2}
-    camera = ((-0.15, -0.45, 0.95), (0.42, 0.32, 0.52))
+    camera = ((1.05, -0.2, 0.8), (0.45, 0.25, 0.55))
     smooth_moves = True
     #: Inverse-kinematics way-points per control period.
     waypoints = 6
