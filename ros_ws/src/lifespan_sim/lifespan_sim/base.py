@@ -31,6 +31,40 @@ def samples_to_history(samples: Sequence[ContactSample]) -> LoadHistory:
     return LoadHistory.from_arrays(time, sample, point, force)
 
 
+def window_average(samples: Sequence[ContactSample], window_s: float) -> List[ContactSample]:
+    """
+    Average the contact loads over consecutive windows of ``window_s`` (box filter).
+
+    Each window becomes one sample that holds every contact of its substeps with the
+    forces divided by the number of substeps, stamped with the window's last time. The
+    FEA is linear in the loads, so the stress of a window's sample is exactly the mean
+    stress over its substeps: the stress history is box-filtered and decimated. Windows
+    are counted from the first sample; ``window_s`` <= 0 returns the samples unchanged.
+    """
+    if window_s <= 0.0 or not samples:
+        return list(samples)
+    t0 = samples[0].time
+    out: List[ContactSample] = []
+    group: List[ContactSample] = []
+    key = None
+    for s in samples:
+        k = int(np.floor((s.time - t0) / window_s + 1e-9))
+        if group and k != key:
+            out.append(_merged(group))
+            group = []
+        key = k
+        group.append(s)
+    out.append(_merged(group))
+    return out
+
+
+def _merged(group: List[ContactSample]) -> ContactSample:
+    n = len(group)
+    points = np.vstack([s.points for s in group])
+    forces = np.vstack([s.forces for s in group]) / n
+    return ContactSample(group[-1].time, points, forces)
+
+
 def check_action(action, size: int) -> np.ndarray:
     """Return the action as ``size`` floats clipped to [-1, 1]; ValueError if malformed."""
     a = np.asarray(action, dtype=float).reshape(-1)
@@ -127,9 +161,16 @@ class ToolTaskEnv(gym.Env):
                                            renderer=c.ER_TINY_RENDERER)
         return np.asarray(rgb, dtype=np.uint8).reshape(h, w, 4)[:, :, :3]
 
-    def load_history(self) -> LoadHistory:
-        """Return the episode's contact loads so far, as the FEA's input."""
-        return samples_to_history(self.history)
+    def load_history(self, window_s: float = 0.0) -> LoadHistory:
+        """
+        Return the episode's contact loads so far, as the FEA's input.
+
+        :param window_s: 0 (default): one sample per physics substep. > 0: the loads
+            averaged over windows of this length (:func:`window_average`), which removes
+            the contact solver's substep-to-substep jitter that rainflow would otherwise
+            count as stress cycles (see the package README).
+        """
+        return samples_to_history(window_average(self.history, window_s))
 
     def close(self):
         """Disconnect (safe to call twice)."""

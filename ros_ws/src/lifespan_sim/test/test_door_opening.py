@@ -158,3 +158,20 @@ def test_scripted_strategies_succeed_and_differ_in_rul(fea_cache):
         assert all(np.isfinite(ruls)) and min(ruls) > 0, (tool_id, result)
         ratios[tool_id] = max(ruls) / min(ruls)
     assert max(ratios.values()) >= 2.0, ratios
+
+
+def test_window_average_is_the_mean_stress_over_each_window(env, fea_cache):
+    """The FEA is linear: a window's merged sample gives the mean of its substeps' stress."""
+    from lifespan_fea.rul import ToolModel
+    from lifespan_sim.base import samples_to_history, window_average
+    run_actions(env, PRESS_PULL[:2], seed=0)
+    model = ToolModel.from_id('tool1', cache_dir=fea_cache)
+    raw = model.stress_history(env.load_history())                  # (3, T, E)
+    per_window = int(round(env.config.physics_hz / 30.0))           # 1/30 s = 8 substeps
+    windowed = model.stress_history(env.load_history(window_s=1.0 / 30.0))
+    assert windowed.shape[1] == raw.shape[1] // per_window
+    ref = raw.reshape(3, -1, per_window, raw.shape[2]).mean(axis=2)
+    assert np.allclose(windowed, ref, rtol=1e-9, atol=1e-9 * np.abs(raw).max())
+    # Zero or negative windows leave the history as it is.
+    same = samples_to_history(window_average(env.history, 0.0))
+    assert np.array_equal(same.force, env.load_history().force)
