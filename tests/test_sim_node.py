@@ -112,6 +112,22 @@ def test_unknown_task_unsuited_tool_and_gui_without_display_are_refused(ros_cont
         SimNode(context=ros_context, parameter_overrides=[Parameter('gui', value=True)])
     with pytest.raises(ValueError, match='unknown task'):
         SimNode(context=ros_context, parameter_overrides=[Parameter('task', value='juggle')])
-    with pytest.raises(ValueError, match='tool4'):
-        SimNode(context=ros_context, parameter_overrides=[
-            Parameter('task', value='door_opening'), Parameter('tool', value='tool4')])
+
+
+
+def test_an_unusable_tool_is_answered_and_can_be_replaced(ros_context):
+    """Tool4 on the door, or an unknown tool: success=false, the node keeps serving."""
+    node = SimNode(context=ros_context, parameter_overrides=[
+        Parameter('task', value='door_opening'), Parameter('tool', value='tool4')])
+    try:
+        ok, message, _ = node.sim.reset(0)
+        assert not ok and 'tool4' in message and 'gap' in message
+        result = node.set_parameters([Parameter('tool', value='no_such_tool')])[0]
+        assert not result.successful and 'no_such_tool' in result.reason
+        result = node.set_parameters([Parameter('seed', value=5)])[0]
+        assert not result.successful
+        assert node.set_parameters([Parameter('tool', value='tool2')])[0].successful
+        ok, message, obs = node.sim.reset(0)
+        assert ok and len(obs) == 5 and node.env.config.tool == 'tool2'
+    finally:
+        node.destroy_node()

@@ -2,7 +2,7 @@
 sim_node:
   ros__parameters:
     task: object_moving       # object_moving | door_opening
-    tool: tool1               # built-in id or tool YAML path
+    tool: tool1               # built-in id or tool YAML path (settable at run time)
     seed: 0                   # the node's random stream (reset with seed < 0 continues it)
     gui: false
     control_period_s: 0.25    # door_opening: 0.5 (its default when not given)

@@ -9,6 +9,8 @@ object pose (``~/object_pose``, Object-Moving) or the door and handle angles
 (``~/door_state``, a JointState with ``door_hinge`` and ``door_handle``, Door-Opening).
 """
 
+import os
+
 from geometry_msgs.msg import Point, PoseStamped, Vector3, Wrench, WrenchStamped
 from lifespan_interfaces.msg import LoadSample, LoadSamples, PointLoad
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
@@ -16,7 +18,7 @@ from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv, DoorRan
 from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv, Randomization
 from lifespan_sim.sim_service import SimService
 from lifespan_sim.ur5e import JOINTS
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -61,7 +63,7 @@ class SimNode(Node):
         config_cls, env_cls, rand_cls, randomized = TASKS[task]
         self.task = task
         self.declare_parameter('tool', 'tool1', ParameterDescriptor(
-            description='built-in tool id or tool YAML path', read_only=True))
+            description='built-in tool id or tool YAML path; may be set between episodes'))
         self.declare_parameter('seed', 0, ro)
         self.declare_parameter('gui', False, ParameterDescriptor(
             description='pybullet GUI window (needs a display)', read_only=True))
@@ -79,10 +81,19 @@ class SimNode(Node):
             'tool', 'seed', 'gui', 'control_period_s', 'physics_hz')}
         rand = rand_cls(*[(self.get_parameter(n + '_min').value,
                            self.get_parameter(n + '_max').value) for n in randomized])
-        config = config_cls(tool=p['tool'], control_period_s=p['control_period_s'],
-                            physics_hz=p['physics_hz'], randomization=rand)
-        self.env = env_cls(config, gui=bool(p['gui']))
-        self.sim = SimService(self.env, seed=int(p['seed']))
+        self._make_env = lambda tool: env_cls(
+            config_cls(tool=tool, control_period_s=p['control_period_s'],
+                       physics_hz=p['physics_hz'], randomization=rand), gui=bool(p['gui']))
+        if p['gui'] and not os.environ.get('DISPLAY'):
+            raise ValueError('gui=true needs a display (DISPLAY is not set)')
+        self.sim = SimService(None, seed=int(p['seed']))
+        self.env = None
+        problem = self._use_tool(p['tool'])
+        if problem:
+            self.sim.use(None, problem + '; set the tool parameter to a usable tool')
+            self.get_logger().error('%s; reset answers success=false until the tool '
+                                    'parameter is set to a usable tool' % problem)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
         self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
         if task == 'object_moving':
@@ -92,7 +103,34 @@ class SimNode(Node):
         self.loads_pub = self.create_publisher(LoadSamples, '~/tool_loads', 10)
         self.create_service(ResetEpisode, 'reset', self._on_reset)
         self.create_service(StepEpisode, 'step', self._on_step)
-        self.get_logger().info('sim_node ready: %s with %s' % (task, p['tool']))
+        self.get_logger().info('sim_node serving: %s with %s' % (
+            task, p['tool'] if self.env is not None else 'no usable tool'))
+
+    def _use_tool(self, tool: str) -> str:
+        """Build the task with ``tool``; return '' or the reason it cannot be used."""
+        try:
+            env = self._make_env(tool)
+        except (ValueError, OSError) as exc:       # ToolFileError is a ValueError
+            return 'tool %r cannot be used: %s' % (tool, exc)
+        if self.env is not None:
+            self.env.close()
+        self.env = env
+        self.sim.use(env)
+        return ''
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        for param in params:
+            if param.name != 'tool':
+                return SetParametersResult(successful=False,
+                                           reason='%s is read-only' % param.name)
+            if not isinstance(param.value, str):
+                return SetParametersResult(successful=False, reason='tool must be a string')
+            problem = self._use_tool(param.value)
+            if problem:
+                return SetParametersResult(successful=False, reason=problem)
+            self.get_logger().info('tool is now %s (any episode in progress ended)'
+                                   % param.value)
+        return SetParametersResult(successful=True)
 
     def _on_reset(self, request, response):
         ok, message, obs = self.sim.reset(int(request.seed))
@@ -144,7 +182,8 @@ class SimNode(Node):
 
     def destroy_node(self):
         """Close the simulator, then destroy the node."""
-        self.env.close()
+        if self.env is not None:
+            self.env.close()
         return super().destroy_node()
 
 

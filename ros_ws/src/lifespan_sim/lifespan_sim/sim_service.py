@@ -33,13 +33,21 @@ class SimService:
     """
     Lockstep reset/step over a gymnasium task environment.
 
-    :param env: the environment (owned by the caller, who closes it).
+    :param env: the environment (owned by the caller, who closes it), or None until
+        :meth:`use` gives one (reset and step then answer ``success=False``).
     :param seed: the node's seed; ``reset`` with a negative seed continues its stream.
     """
 
     def __init__(self, env, seed: int = 0):
         self.env = env
         self._rng = np.random.default_rng(seed)
+        self._ready = False
+        self._why_none = 'no environment'
+
+    def use(self, env, why_none: str = '') -> None:
+        """Switch to another environment (or None, saying why); an episode ends."""
+        self.env = env
+        self._why_none = why_none or 'no environment'
         self._ready = False
 
     @property
@@ -49,6 +57,8 @@ class SimService:
 
     def reset(self, seed: int):
         """Start an episode: ``(success, message, observation)``."""
+        if self.env is None:
+            return False, self._why_none, []
         try:
             if seed < 0:
                 seed = int(self._rng.integers(0, 2 ** 31 - 1))
