@@ -105,14 +105,12 @@ def test_door_opening_through_the_services(graph):
     assert door.position[0] == pytest.approx(r.observation[4], abs=1e-6)
 
 
-def test_unknown_task_unsuited_tool_and_gui_without_display_are_refused(ros_context,
-                                                                         monkeypatch):
+def test_unknown_task_and_gui_without_display_stop_the_node(ros_context, monkeypatch):
     monkeypatch.delenv('DISPLAY', raising=False)
     with pytest.raises(ValueError, match='display'):
         SimNode(context=ros_context, parameter_overrides=[Parameter('gui', value=True)])
     with pytest.raises(ValueError, match='unknown task'):
         SimNode(context=ros_context, parameter_overrides=[Parameter('task', value='juggle')])
-
 
 
 def test_an_unusable_tool_is_answered_and_can_be_replaced(ros_context):
