@@ -8,6 +8,8 @@ A task subclasses :class:`ToolTaskEnv`, builds its scene in ``__init__`` after c
 ``super().__init__``, and calls :meth:`ToolTaskEnv.move` from ``step``.
 """
 
+from dataclasses import dataclass
+import math
 import os
 from typing import List, Optional, Sequence, Tuple
 
@@ -29,6 +31,47 @@ def samples_to_history(samples: Sequence[ContactSample]) -> LoadHistory:
     point = np.vstack([s.points for s in samples]) if samples else np.zeros((0, 3))
     force = np.vstack([s.forces for s in samples]) if samples else np.zeros((0, 3))
     return LoadHistory.from_arrays(time, sample, point, force)
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """
+    What every task's config has (SI units); tasks subclass it and set their defaults.
+
+    :param tool: built-in tool id or tool YAML path.
+    :param control_period_s: time per env step; ``physics_hz`` times it is the substeps.
+    :param max_episode_steps: T, the steps before truncation.
+    :param max_step_m: the largest translation of one step (action 1.0).
+    """
+
+    tool: str = 'tool1'
+    control_period_s: float = 0.25
+    physics_hz: float = 240.0
+    max_episode_steps: int = 20
+    max_step_m: float = 0.03
+
+    def __post_init__(self):
+        if not (0.01 <= self.control_period_s <= 2.0):
+            raise ValueError('control_period_s must lie in [0.01, 2] s')
+        if not (60.0 <= self.physics_hz <= 2000.0):
+            raise ValueError('physics_hz must lie in [60, 2000] Hz')
+        if self.substeps < 1:
+            raise ValueError('control_period_s * physics_hz must be >= 1')
+        if not (1 <= self.max_episode_steps <= 10_000) or not (0 < self.max_step_m <= 0.2):
+            raise ValueError('max_episode_steps in [1, 1e4] and max_step_m in (0, 0.2] m')
+
+    @property
+    def substeps(self) -> int:
+        """Return the number of physics substeps per control period."""
+        return int(round(self.control_period_s * self.physics_hz))
+
+
+def check_ranges(ranges: object, names: Sequence[str]) -> None:
+    """Raise ValueError unless every named attribute is a range (lo, hi), 0 <= lo <= hi."""
+    for name in names:
+        lo, hi = getattr(ranges, name)
+        if not (0 <= lo <= hi < math.inf):
+            raise ValueError('%s must be a range (lo, hi) with 0 <= lo <= hi' % name)
 
 
 def window_average(samples: Sequence[ContactSample], window_s: float) -> List[ContactSample]:

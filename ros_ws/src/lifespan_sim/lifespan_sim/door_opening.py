@@ -31,7 +31,7 @@ import math
 from typing import Optional, Tuple
 
 import gymnasium as gym
-from lifespan_sim.base import ToolTaskEnv
+from lifespan_sim.base import check_ranges, TaskConfig, ToolTaskEnv
 import numpy as np
 
 # Tool axes in the world at rotation 0 (columns): x = -world z, y = world y, z = world x.
@@ -69,19 +69,16 @@ class DoorRandomization:
     spring_scale: Tuple[float, float] = (0.8, 1.2)
 
     def __post_init__(self):
-        for name in ('tool_friction', 'spring_scale'):
-            lo, hi = getattr(self, name)
-            if not (0 <= lo <= hi < math.inf):
-                raise ValueError('%s must be a range (lo, hi) with 0 <= lo <= hi' % name)
+        check_ranges(self, ('tool_friction', 'spring_scale'))
 
 
 DOOR_FIXED = DoorRandomization((0.3, 0.3), (1.0, 1.0))
 
 
 @dataclass(frozen=True)
-class DoorOpeningConfig:
+class DoorOpeningConfig(TaskConfig):
     """
-    Scene and control parameters (SI units).
+    Scene and control parameters (SI units); see :class:`TaskConfig` for the common.
 
     ``lever_in_tool_m`` and ``ready_angle_rad`` give the ready-to-open pose for a tool
     that is not in ``READY_POSES`` (or override it).
@@ -109,25 +106,13 @@ class DoorOpeningConfig:
     randomization: DoorRandomization = field(default_factory=DoorRandomization)
 
     def __post_init__(self):
-        if not (0.01 <= self.control_period_s <= 2.0):
-            raise ValueError('control_period_s must lie in [0.01, 2] s')
-        if not (60.0 <= self.physics_hz <= 2000.0):
-            raise ValueError('physics_hz must lie in [60, 2000] Hz')
-        if self.substeps < 1:
-            raise ValueError('control_period_s * physics_hz must be >= 1')
-        if not (1 <= self.max_episode_steps <= 10_000) or not (0 < self.max_step_m <= 0.2):
-            raise ValueError('max_episode_steps in [1, 1e4] and max_step_m in (0, 0.2] m')
+        super().__post_init__()
         if not (0 < self.max_rot_rad <= 1.0) or not (0 < self.target_angle_rad < 1.5):
             raise ValueError('max_rot_rad in (0, 1] and target_angle_rad in (0, 1.5) rad')
         if self.lever_in_tool_m is None and self.tool not in READY_POSES:
             why = UNSUITED.get(self.tool, 'it is not a built-in tool of this task')
             raise ValueError('no ready-to-open pose for tool %r (%s): give lever_in_tool_m '
                              '(and ready_angle_rad)' % (self.tool, why))
-
-    @property
-    def substeps(self) -> int:
-        """Return the number of physics substeps per control period."""
-        return int(round(self.control_period_s * self.physics_hz))
 
     @property
     def ready_pose(self) -> Tuple[Tuple[float, float], float]:

@@ -17,11 +17,10 @@ the flange wrench of the step (``info['ee_wrench']``, fx fy fz mx my mz).
 """
 
 from dataclasses import dataclass, field
-import math
 from typing import Optional, Tuple
 
 import gymnasium as gym
-from lifespan_sim.base import ToolTaskEnv
+from lifespan_sim.base import check_ranges, TaskConfig, ToolTaskEnv
 import numpy as np
 
 
@@ -40,24 +39,16 @@ class Randomization:
     object_mass_kg: Tuple[float, float] = (1.8, 2.2)
 
     def __post_init__(self):
-        for name in ('tool_friction', 'floor_friction', 'object_mass_kg'):
-            lo, hi = getattr(self, name)
-            if not (0 <= lo <= hi < math.inf):
-                raise ValueError('%s must be a range (lo, hi) with 0 <= lo <= hi' % name)
+        check_ranges(self, ('tool_friction', 'floor_friction', 'object_mass_kg'))
 
 
 FIXED = Randomization((0.3, 0.3), (0.5, 0.5), (2.0, 2.0))
 
 
 @dataclass(frozen=True)
-class ObjectMovingConfig:
-    """Scene and control parameters (SI units)."""
+class ObjectMovingConfig(TaskConfig):
+    """Scene and control parameters (SI units); see :class:`TaskConfig` for the common."""
 
-    tool: str = 'tool1'
-    control_period_s: float = 0.25
-    physics_hz: float = 240.0
-    max_episode_steps: int = 20
-    max_step_m: float = 0.03
     alpha_dis: float = 0.5
     object_radius_m: float = 0.06
     object_height_m: float = 0.10
@@ -70,21 +61,6 @@ class ObjectMovingConfig:
     workspace_high_m: Tuple[float, float] = (0.75, 0.35)
     obstacles: Tuple[Tuple[float, float, float, float], ...] = ((0.52, -0.16, 0.05, 0.05),)
     randomization: Randomization = field(default_factory=Randomization)
-
-    def __post_init__(self):
-        if not (0.01 <= self.control_period_s <= 2.0):
-            raise ValueError('control_period_s must lie in [0.01, 2] s')
-        if not (60.0 <= self.physics_hz <= 2000.0):
-            raise ValueError('physics_hz must lie in [60, 2000] Hz')
-        if self.substeps < 1:
-            raise ValueError('control_period_s * physics_hz must be >= 1')
-        if not (1 <= self.max_episode_steps <= 10_000) or not (0 < self.max_step_m <= 0.2):
-            raise ValueError('max_episode_steps in [1, 1e4] and max_step_m in (0, 0.2] m')
-
-    @property
-    def substeps(self) -> int:
-        """Return the number of physics substeps per control period."""
-        return int(round(self.control_period_s * self.physics_hz))
 
 
 class ObjectMovingEnv(ToolTaskEnv):

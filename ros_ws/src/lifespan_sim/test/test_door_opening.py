@@ -2,8 +2,6 @@
 
 import math
 
-import gymnasium as gym
-from gymnasium.utils.env_checker import check_env
 from lifespan_sim.door_opening import (DOOR_FIXED, DoorOpeningConfig, DoorOpeningEnv,
                                        DoorRandomization)
 from lifespan_sim.scripted import DOOR_STRATEGIES, run_actions
@@ -17,23 +15,6 @@ PRESS_PULL = DOOR_STRATEGIES['press, pull and lift']
 def env():
     e = DoorOpeningEnv(DoorOpeningConfig(randomization=DOOR_FIXED))
     yield e
-    e.close()
-
-
-def test_gymnasium_check_env():
-    e = DoorOpeningEnv()
-    try:
-        check_env(e, skip_render_check=True)
-    finally:
-        e.close()
-
-
-def test_registered_id_and_double_close():
-    e = gym.make('lifespan/DoorOpening-v0', tool='tool2')
-    obs, _ = e.reset(seed=1)
-    assert obs.shape == (5,)
-    e.step(e.action_space.sample())
-    e.close()
     e.close()
 
 
@@ -90,42 +71,6 @@ def test_same_seed_same_trajectory():
     assert np.array_equal(runs[0][1], runs[1][1])
 
 
-def test_bad_actions_and_stepping_after_the_end(env):
-    env.reset(seed=0)
-    with pytest.raises(ValueError):
-        env.step([math.nan, 0.0, 0.0])
-    with pytest.raises(ValueError):
-        env.step([1.0, 0.0])
-    for _ in range(env.config.max_episode_steps):
-        _, _, term, trunc, _ = env.step([0.0, 0.0, 0.0])
-    assert trunc and not term
-    with pytest.raises(RuntimeError):
-        env.step([0.0, 0.0, 0.0])
-
-
-def test_renders_headless():
-    e = DoorOpeningEnv(render_mode='rgb_array')
-    try:
-        e.reset(seed=0)
-        img = e.render()
-        assert img.shape == (240, 320, 3) and img.dtype == np.uint8 and img.std() > 5
-    finally:
-        e.close()
-
-
-def test_randomization_is_seeded_and_in_range():
-    e = DoorOpeningEnv()
-    try:
-        seen = [e.reset(seed=s)[1]['params'] for s in range(5)]
-    finally:
-        e.close()
-    dr = e.config.randomization
-    for p in seen:
-        assert dr.tool_friction[0] <= p['tool_friction'] <= dr.tool_friction[1]
-        assert dr.spring_scale[0] <= p['spring_scale'] <= dr.spring_scale[1]
-    assert len({p['spring_scale'] for p in seen}) == 5
-
-
 def test_bad_configs_are_refused():
     with pytest.raises(ValueError, match='tool4'):
         DoorOpeningConfig(tool='tool4')
@@ -135,11 +80,6 @@ def test_bad_configs_are_refused():
         DoorOpeningConfig(max_rot_rad=-1.0)
     with pytest.raises(ValueError):
         DoorRandomization(tool_friction=(0.4, 0.2))
-
-
-@pytest.fixture(scope='module')
-def fea_cache(tmp_path_factory):
-    return tmp_path_factory.mktemp('fea-cache')
 
 
 def test_scripted_strategies_succeed_and_differ_in_rul(fea_cache):

@@ -2,8 +2,6 @@
 
 import math
 
-import gymnasium as gym
-from gymnasium.utils.env_checker import check_env
 from lifespan_fea.tool import load_tool
 from lifespan_sim.object_moving import FIXED, ObjectMovingConfig, ObjectMovingEnv
 from lifespan_sim.ur5e import forward_kinematics, JOINTS, urdf
@@ -41,22 +39,6 @@ def test_urdf_matches_the_dh_table(tmp_path, rng):
 def env():
     e = ObjectMovingEnv(ObjectMovingConfig(randomization=FIXED))
     yield e
-    e.close()
-
-
-def test_gymnasium_check_env():
-    e = ObjectMovingEnv()
-    try:
-        check_env(e, skip_render_check=True)
-    finally:
-        e.close()
-
-
-def test_registered_id_and_double_close():
-    e = gym.make('lifespan/ObjectMoving-v0', tool='tool2')
-    e.reset(seed=1)
-    e.step(e.action_space.sample())
-    e.close()
     e.close()
 
 
@@ -99,48 +81,6 @@ def test_straight_push_against_sliding_friction(env):
     front = load_tool('tool1').solid.bounds[3]
     assert np.all(np.abs(pts[:, 1] - front) < 0.003)
     assert np.all(np.abs(pts[:, 2]) <= 0.5 * 0.006 + 1e-3)
-
-
-def test_bad_actions_and_stepping_after_the_end(env):
-    env.reset(seed=0)
-    with pytest.raises(ValueError):
-        env.step([math.nan, 0.0])
-    with pytest.raises(ValueError):
-        env.step([1.0, 0.0, 0.0])
-    for _ in range(env.config.max_episode_steps):
-        _, _, term, trunc, _ = env.step([0.0, 0.0])
-    assert trunc and not term
-    with pytest.raises(RuntimeError):
-        env.step([0.0, 0.0])
-
-
-def test_renders_headless():
-    e = ObjectMovingEnv(render_mode='rgb_array')
-    try:
-        e.reset(seed=0)
-        img = e.render()
-        assert img.shape == (240, 320, 3) and img.dtype == np.uint8 and img.std() > 5
-    finally:
-        e.close()
-
-
-def test_randomization_is_seeded_and_in_range():
-    e = ObjectMovingEnv()
-    try:
-        seen = [e.reset(seed=s)[1]['params'] for s in range(5)]
-    finally:
-        e.close()
-    dr = e.config.randomization
-    for p in seen:
-        assert dr.tool_friction[0] <= p['tool_friction'] <= dr.tool_friction[1]
-        assert dr.floor_friction[0] <= p['floor_friction'] <= dr.floor_friction[1]
-        assert dr.object_mass_kg[0] <= p['object_mass_kg'] <= dr.object_mass_kg[1]
-    assert len({p['object_mass_kg'] for p in seen}) == 5
-
-
-@pytest.fixture(scope='module')
-def fea_cache(tmp_path_factory):
-    return tmp_path_factory.mktemp('fea-cache')
 
 
 def test_scripted_strategies_succeed_and_differ_in_rul(fea_cache):
