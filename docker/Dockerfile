@@ -103,6 +103,7 @@ RUN python3 -m venv --system-site-packages /opt/lifespan/venv \
         rainflow \
         PyYAML \
         matplotlib \
+        pillow \
         gymnasium \
         stable-baselines3 \
         triangle \
