@@ -46,85 +46,85 @@ def call(client, request):
     return future.result()
 
 
-def simulated_strategies(context, executor, client, estimate) -> int:
-    """Scripted Object-Moving episodes through sim_node, RUL through fea_node."""
+def episode(reset, step, estimate, tool_id: str, policy, max_steps: int = 1000):
+    """
+    One episode through sim_node's reset/step, then its RUL through estimate_rul.
+
+    ``policy(k, observation)`` gives the k-th action. Returns the last step reply, the
+    number of steps, the loads and the RUL reply; raises RuntimeError on a failed call.
+    """
+    obs = call(reset, ResetEpisode.Request(seed=0)).observation
+    history, steps, reply = [], 0, None
+    while steps < max_steps:
+        reply = call(step, StepEpisode.Request(
+            action=[float(a) for a in policy(steps, obs)]))
+        if not reply.success:
+            raise RuntimeError('step: %s' % reply.message)
+        steps += 1
+        obs = reply.observation
+        history.extend(reply.loads)
+        if reply.terminated or reply.truncated:
+            break
+    rul = call(estimate, EstimateRul.Request(tool=tool_id, history=history))
+    if not rul.success:
+        raise RuntimeError('estimate_rul: %s' % rul.message)
+    return reply, steps, history, rul
+
+
+def on_sim_node(context, executor, client, parameters, run) -> None:
+    """Start a sim_node with ``parameters``, call ``run(reset, step)``, then remove it."""
     reset = client.create_client(ResetEpisode, 'reset')
     step = client.create_client(StepEpisode, 'step')
+    sim = SimNode(context=context, parameter_overrides=parameters)
+    executor.add_node(sim)
+    try:
+        reset.wait_for_service(timeout_sec=10.0)
+        run(reset, step)
+    finally:
+        executor.remove_node(sim)
+        sim.destroy_node()
+        client.destroy_client(reset)
+        client.destroy_client(step)
+
+
+def simulated_strategies(context, executor, client, estimate) -> None:
+    """Scripted Object-Moving episodes through sim_node, RUL through fea_node."""
     print('Object-Moving in pybullet through sim_node reset/step, RUL through estimate_rul')
     print('%-7s %-30s %8s %6s %9s %12s' % ('tool', 'front-face contact', 'success', 'steps',
                                            'contacts', 'RUL'))
     for tool_id in ('tool1', 'tool2'):
-        sim = SimNode(context=context, parameter_overrides=[Parameter('tool', value=tool_id)])
-        executor.add_node(sim)
-        try:
-            reset.wait_for_service(timeout_sec=10.0)
-            lo, hi = front_face(load_tool(tool_id))
+        lo, hi = front_face(load_tool(tool_id))
+
+        def run(reset, step):
             for label, u in (('near the left end', lo + 0.15 * (hi - lo)),
                              ('centre', 0.5 * (lo + hi)),
                              ('near the right end', hi - 0.15 * (hi - lo))):
-                obs = call(reset, ResetEpisode.Request(seed=0)).observation
-                history, steps, done = [], 0, None
-                while done is None:
-                    reply = call(step, StepEpisode.Request(
-                        action=[float(a) for a in offset_policy(obs, u)]))
-                    if not reply.success:
-                        print('step: %s' % reply.message)
-                        return 1
-                    steps += 1
-                    obs = reply.observation
-                    history.extend(reply.loads)
-                    if reply.terminated or reply.truncated:
-                        done = reply.task_success
-                rul = call(estimate, EstimateRul.Request(tool=tool_id, history=history))
-                if not rul.success:
-                    print('estimate_rul: %s' % rul.message)
-                    return 1
+                reply, steps, history, rul = episode(
+                    reset, step, estimate, tool_id, lambda k, obs: offset_policy(obs, u))
                 contacts = sum(len(s.loads) for s in history)
                 print('%-7s %-30s %8s %6d %9d %12.4g' % (
-                    tool_id, '%s (x = %+.0f mm)' % (label, u * 1e3), done, steps, contacts,
-                    rul.rul))
-        finally:
-            executor.remove_node(sim)
-            sim.destroy_node()
-    return 0
+                    tool_id, '%s (x = %+.0f mm)' % (label, u * 1e3), reply.task_success,
+                    steps, contacts, rul.rul))
+        on_sim_node(context, executor, client, [Parameter('tool', value=tool_id)], run)
 
 
-def door_strategies(context, executor, client, estimate) -> int:
+def door_strategies(context, executor, client, estimate) -> None:
     """Scripted Door-Opening episodes through sim_node (task door_opening), RUL too."""
-    reset = client.create_client(ResetEpisode, 'reset')
-    step = client.create_client(StepEpisode, 'step')
     print('\nDoor-Opening in pybullet through sim_node reset/step, RUL through estimate_rul')
     print('%-7s %-32s %8s %6s %10s %12s' % ('tool', 'strategy', 'success', 'steps',
                                             'door (deg)', 'RUL'))
     for tool_id in ('tool1', 'tool2'):
-        sim = SimNode(context=context, parameter_overrides=[
-            Parameter('tool', value=tool_id), Parameter('task', value='door_opening')])
-        executor.add_node(sim)
-        try:
-            reset.wait_for_service(timeout_sec=10.0)
+
+        def run(reset, step):
             for name, actions in DOOR_STRATEGIES.items():
-                call(reset, ResetEpisode.Request(seed=0))
-                history, steps = [], 0
-                for action in actions:
-                    reply = call(step, StepEpisode.Request(action=[float(a) for a in action]))
-                    if not reply.success:
-                        print('step: %s' % reply.message)
-                        return 1
-                    steps += 1
-                    history.extend(reply.loads)
-                    if reply.terminated or reply.truncated:
-                        break
-                rul = call(estimate, EstimateRul.Request(tool=tool_id, history=history))
-                if not rul.success:
-                    print('estimate_rul: %s' % rul.message)
-                    return 1
+                reply, steps, _, rul = episode(reset, step, estimate, tool_id,
+                                               lambda k, obs: actions[k], len(actions))
                 print('%-7s %-32s %8s %6d %10.1f %12.4g' % (
                     tool_id, name, reply.task_success, steps,
                     np.degrees(reply.observation[4]), rul.rul))
-        finally:
-            executor.remove_node(sim)
-            sim.destroy_node()
-    return 0
+        on_sim_node(context, executor, client, [Parameter('tool', value=tool_id),
+                                                Parameter('task', value='door_opening')],
+                    run)
 
 
 def main() -> int:
@@ -145,9 +145,11 @@ def main() -> int:
     spinner.start()
     try:
         estimate.wait_for_service(timeout_sec=10.0)
-        if simulated_strategies(context, executor, client, estimate) != 0:
-            return 1
-        if door_strategies(context, executor, client, estimate) != 0:
+        try:
+            simulated_strategies(context, executor, client, estimate)
+            door_strategies(context, executor, client, estimate)
+        except RuntimeError as exc:
+            print(exc)
             return 1
         print('\nRUL (executions left) of each tool under one reference push, via estimate_rul')
         print('%-15s %14s %14s %10s %9s' % ('tool', 'front push', 'side push', 'ratio',

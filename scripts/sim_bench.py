@@ -46,9 +46,11 @@ def bench_env(env, policy, n_episodes: int = 5) -> dict:
             'physics_share': t_phys / t_step}
 
 
-def bench_sac(obs_size: int, action_size: int, n_updates: int = 200) -> float:
+def bench_sac(env_cls, n_updates: int = 200) -> float:
     torch.set_num_threads(1)
-    env = ObjectMovingEnv() if obs_size == 4 else DoorOpeningEnv()
+    env = env_cls()
+    obs_size = env.observation_space.shape[0]
+    action_size = env.action_space.shape[0]
     model = SAC('MlpPolicy', env, batch_size=32, learning_starts=0, verbose=0, seed=0,
                 device='cpu')
     rng = np.random.default_rng(0)
@@ -69,20 +71,20 @@ def bench_sac(obs_size: int, action_size: int, n_updates: int = 200) -> float:
 def main() -> None:
     door_plan = DOOR_STRATEGIES['press, pull and lift']
     tasks = {
-        'Object-Moving': (ObjectMovingEnv, 4, 2,
+        'Object-Moving': (ObjectMovingEnv,
                           lambda k, rng: rng.uniform(-1, 1, 2) * 0.3 + [0.7, 0.0]),
-        'Door-Opening': (DoorOpeningEnv, 5, 3,
+        'Door-Opening': (DoorOpeningEnv,
                          lambda k, rng: np.clip(np.asarray(door_plan[min(k, 5)], float)
                                                 + rng.uniform(-0.1, 0.1, 3), -1, 1)),
     }
     print('machine: %s, %s, torch %s' % (platform.processor() or platform.machine(),
                                          platform.python_version(), torch.__version__))
-    for name, (cls, n_obs, n_act, policy) in tasks.items():
+    for name, (cls, policy) in tasks.items():
         env = cls()
         r = bench_env(env, policy)
         substeps = env.config.substeps
         env.close()
-        sac = bench_sac(n_obs, n_act)
+        sac = bench_sac(cls)
         print('%s (%d substeps/step): %.1f env steps/s, %.0f physics substeps/s with '
               'contact recording' % (name, substeps, r['steps_s'], r['substeps_s']))
         print('  %.2f ms per env step (physics alone %.0f%%), %.2f ms per reset'

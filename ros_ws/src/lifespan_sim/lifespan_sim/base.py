@@ -8,7 +8,7 @@ A task subclasses :class:`ToolTaskEnv`, builds its scene in ``__init__`` after c
 ``super().__init__``, and calls :meth:`ToolTaskEnv.move` from ``step``.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 import math
 import os
 from typing import List, Optional, Sequence, Tuple
@@ -66,12 +66,17 @@ class TaskConfig:
         return int(round(self.control_period_s * self.physics_hz))
 
 
-def check_ranges(ranges: object, names: Sequence[str]) -> None:
-    """Raise ValueError unless every named attribute is a range (lo, hi), 0 <= lo <= hi."""
-    for name in names:
-        lo, hi = getattr(ranges, name)
+def check_ranges(ranges: object) -> None:
+    """Raise ValueError unless every field of a dataclass is a range (lo, hi), 0 <= lo <= hi."""
+    for f in fields(ranges):
+        lo, hi = getattr(ranges, f.name)
         if not (0 <= lo <= hi < math.inf):
-            raise ValueError('%s must be a range (lo, hi) with 0 <= lo <= hi' % name)
+            raise ValueError('%s must be a range (lo, hi) with 0 <= lo <= hi' % f.name)
+
+
+def draw(ranges: object, rng: np.random.Generator) -> dict:
+    """Draw every field of a dataclass of ranges uniformly, in field order: {name: value}."""
+    return {f.name: float(rng.uniform(*getattr(ranges, f.name))) for f in fields(ranges)}
 
 
 def window_average(samples: Sequence[ContactSample], window_s: float) -> List[ContactSample]:
@@ -186,6 +191,11 @@ class ToolTaskEnv(gym.Env):
         loads = recorder.samples()
         self.history.extend(loads)
         return loads, np.median(np.asarray(wrenches), axis=0)
+
+    def _begin_episode(self) -> None:
+        """Zero the step counter, clock and history of a new episode."""
+        self._steps, self._time, self._done = 0, 0.0, False
+        self.history = []
 
     def _begin_step(self, action, size: int) -> np.ndarray:
         if self._done:

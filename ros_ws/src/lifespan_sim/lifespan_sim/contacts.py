@@ -4,7 +4,7 @@ Contact loads on the tool, in the tool frame, in the form of DESIGN.md's ``LoadS
 For each pybullet contact between a tool link (body A) and anything else (body B), the
 force applied to the tool is the normal force along ``contactNormalOnB`` (which points from
 B towards A) plus the two lateral friction forces along their directions; the point is
-``positionOnA``. Both are turned from world into the tool frame.
+``positionOnA``. Both are turned from world into the tool frame (:class:`ContactRecorder`).
 
 Bullet reports ``positionOnA`` of a penetrating contact up to the penetration depth inside
 the other body, i.e. just off the tool's outline. :func:`snap_to_outline` moves such points
@@ -13,7 +13,7 @@ them; points farther off are left as they are and the FEA rejects them with an e
 """
 
 from dataclasses import dataclass
-from typing import Iterable, Sequence, Tuple
+from typing import Iterable, Sequence
 
 import numpy as np
 import shapely
@@ -33,15 +33,6 @@ class ContactSample:
     def as_dict(self) -> dict:
         """Plain form for ``info`` dicts: {'time', 'points', 'forces'}."""
         return {'time': self.time, 'points': self.points, 'forces': self.forces}
-
-
-def world_to_frame(position: Sequence[float], rotation: np.ndarray,
-                   points: np.ndarray, vectors: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Express world points and free vectors in a frame given by its world pose."""
-    r = np.asarray(rotation, dtype=float).reshape(3, 3)
-    p = (np.asarray(points, dtype=float) - np.asarray(position, dtype=float)) @ r
-    v = np.asarray(vectors, dtype=float) @ r
-    return p, v
 
 
 def _force_rows(contact_points: Iterable[tuple], links: set) -> list:
@@ -106,19 +97,6 @@ class ContactRecorder:
                 out.append(ContactSample(t, empty, empty))
         self._times, self._poses, self._rows = [], [], []
         return out
-
-
-def tool_contacts(contact_points: Iterable[tuple], tool_links: Sequence[int],
-                  tool_position: Sequence[float], tool_rotation: np.ndarray,
-                  time: float) -> ContactSample:
-    """
-    Build one :class:`ContactSample` from ``getContactPoints(bodyA=robot)`` results.
-
-    Contacts of non-tool links are skipped; contacts with zero force are kept out.
-    """
-    recorder = ContactRecorder(tool_links)
-    recorder.add(time, tool_position, tool_rotation, contact_points)
-    return recorder.samples()[0]
 
 
 def snap_to_outline(points: np.ndarray, solid, max_m: float = SNAP_M) -> np.ndarray:

@@ -31,7 +31,7 @@ import math
 from typing import Optional, Tuple
 
 import gymnasium as gym
-from lifespan_sim.base import check_ranges, TaskConfig, ToolTaskEnv
+from lifespan_sim.base import check_ranges, draw, TaskConfig, ToolTaskEnv
 import numpy as np
 
 # Tool axes in the world at rotation 0 (columns): x = -world z, y = world y, z = world x.
@@ -69,7 +69,7 @@ class DoorRandomization:
     spring_scale: Tuple[float, float] = (0.8, 1.2)
 
     def __post_init__(self):
-        check_ranges(self, ('tool_friction', 'spring_scale'))
+        check_ranges(self)
 
 
 DOOR_FIXED = DoorRandomization((0.3, 0.3), (1.0, 1.0))
@@ -210,10 +210,11 @@ class DoorOpeningEnv(ToolTaskEnv):
         """Tool-frame origin that puts the lever at the ready pose's place in the tool."""
         cfg = self.config
         (tx, ty), angle = cfg.ready_pose
+        # The lever's axis where it crosses the plate (x = plate_x, in the plate's plane).
         lever = np.array([cfg.plate_x_m, cfg.door_y_m - 0.01 - cfg.lever_standoff_m,
                           cfg.pivot_xz_m[1]])
-        offset = self._rotation(angle) @ np.array([tx, ty, 0.0])
-        return np.array([cfg.plate_x_m, lever[1] - offset[1], lever[2] - offset[2]])
+        # The tool's x, y axes lie in the world y-z plane, so the origin keeps x = plate_x.
+        return lever - self._rotation(angle) @ np.array([tx, ty, 0.0])
 
     def angles(self) -> Tuple[float, float]:
         """Return the (handle, door) angles, rad: handle down > 0, door open > 0."""
@@ -223,9 +224,8 @@ class DoorOpeningEnv(ToolTaskEnv):
 
     def _springs(self) -> None:
         cfg, c = self.config, self.client
-        handle, door = self.angles()
+        (door, dv, _, _), (handle, hv, _, _) = c.getJointStates(self.door, [0, 1])
         k = self._springs_scale
-        hv = c.getJointState(self.door, 1)[1]
         c.setJointMotorControl2(self.door, 1, c.TORQUE_CONTROL, force=float(
             -k * cfg.handle_stiffness_nm_rad * handle - 0.05 * hv))
         latched = self._latched
@@ -235,7 +235,6 @@ class DoorOpeningEnv(ToolTaskEnv):
             latched = True
         if latched != self._latched:
             self._set_latch(latched)
-        dv = c.getJointState(self.door, 0)[1]
         c.setJointMotorControl2(self.door, 0, c.TORQUE_CONTROL, force=float(
             -k * cfg.door_stiffness_nm_rad * door - 0.5 * dv))
 
@@ -258,8 +257,7 @@ class DoorOpeningEnv(ToolTaskEnv):
         c.stepSimulation()
         c.restoreState(self._state)
         dr = self.config.randomization
-        self.params = {'tool_friction': float(rng.uniform(*dr.tool_friction)),
-                       'spring_scale': float(rng.uniform(*dr.spring_scale))}
+        self.params = draw(dr, rng)
         self.robot.set_tool_friction(self.params['tool_friction'])
         self._springs_scale = self.params['spring_scale']
         self.robot.reset_joints(self._q0)
@@ -267,8 +265,7 @@ class DoorOpeningEnv(ToolTaskEnv):
             c.resetJointState(self.door, j, 0.0, 0.0)
         self._set_latch(True)
         self._angle, self._pos = self._ready_angle, self._ready_position()
-        self._steps, self._time, self._done = 0, 0.0, False
-        self.history = []
+        self._begin_episode()
         return self._obs(), {'params': dict(self.params)}
 
     def step(self, action):

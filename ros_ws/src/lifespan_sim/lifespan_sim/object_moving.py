@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Optional, Tuple
 
 import gymnasium as gym
-from lifespan_sim.base import check_ranges, TaskConfig, ToolTaskEnv
+from lifespan_sim.base import check_ranges, draw, TaskConfig, ToolTaskEnv
 import numpy as np
 
 
@@ -39,7 +39,7 @@ class Randomization:
     object_mass_kg: Tuple[float, float] = (1.8, 2.2)
 
     def __post_init__(self):
-        check_ranges(self, ('tool_friction', 'floor_friction', 'object_mass_kg'))
+        check_ranges(self)
 
 
 FIXED = Randomization((0.3, 0.3), (0.5, 0.5), (2.0, 2.0))
@@ -118,11 +118,7 @@ class ObjectMovingEnv(ToolTaskEnv):
         c.stepSimulation()
         c.restoreState(self._state)
         dr = cfg.randomization
-        self.params = {
-            'tool_friction': float(rng.uniform(*dr.tool_friction)),
-            'floor_friction': float(rng.uniform(*dr.floor_friction)),
-            'object_mass_kg': float(rng.uniform(*dr.object_mass_kg)),
-        }
+        self.params = draw(dr, rng)
         self.robot.set_tool_friction(self.params['tool_friction'])
         c.changeDynamics(self.floor, -1, lateralFriction=self.params['floor_friction'])
         c.changeDynamics(self.object, -1, mass=self.params['object_mass_kg'])
@@ -132,8 +128,7 @@ class ObjectMovingEnv(ToolTaskEnv):
         c.resetBaseVelocity(self.object, [0, 0, 0], [0, 0, 0])
         self.robot.reset_joints(self._q0)
         self._target = np.array(cfg.ee_start_xy_m, dtype=float)
-        self._steps, self._time, self._done = 0, 0.0, False
-        self.history = []
+        self._begin_episode()
         return self._obs(), {'params': dict(self.params)}
 
     def step(self, action):

@@ -13,7 +13,7 @@ import tempfile
 from typing import Optional, Sequence, Tuple
 
 from lifespan_fea.tool import Tool
-from lifespan_sim.contacts import ContactRecorder, ContactSample
+from lifespan_sim.contacts import ContactRecorder
 from lifespan_sim.tool_body import tool_links
 from lifespan_sim.ur5e import EFFORT_NM, JOINTS, solve_ik, urdf as ur5e_urdf
 import numpy as np
@@ -74,7 +74,8 @@ class UR5eWithTool:
             folder = pathlib.Path(self._tmp.name)
         path = folder / 'ur5e_with_tool.urdf'
         path.write_text(robot_urdf(tool, folder, holder_m))
-        # No self-collision: the tool's regions overlap by design (their union is the tool).
+        # Self-collision stays off (pybullet's default): the tool is rigidly fixed to the
+        # arm, and contacts with the robot's own links are not tool loads.
         self.body = client.loadURDF(str(path), basePosition=list(base_position),
                                     useFixedBase=True)
         names = [client.getJointInfo(self.body, j)[1].decode()
@@ -89,7 +90,7 @@ class UR5eWithTool:
         self._limits = (np.array(lower), np.array(upper))
 
     def set_tool_friction(self, mu: float) -> None:
-        """Set the lateral friction coefficient of every tool region."""
+        """Set the lateral friction coefficient of the tool."""
         for link in self.tool_links:
             self.client.changeDynamics(self.body, link, lateralFriction=float(mu))
 
@@ -145,22 +146,14 @@ class UR5eWithTool:
 
     def record_contacts(self, recorder: ContactRecorder, time: float) -> None:
         """Add every contact on the tool now to ``recorder`` (see :meth:`recorder`)."""
-        state = self.client.getLinkState(self.body, self.mount_link,
-                                         computeForwardKinematics=True)
-        rot = self.client.getMatrixFromQuaternion(state[5])
-        recorder.add(time, state[4], np.reshape(rot, (3, 3)),
+        position, rotation = self.tool_pose()
+        recorder.add(time, position, rotation,
                      [c for c in self.client.getContactPoints(bodyA=self.body)
                       if c[2] != self.body])
 
     def recorder(self) -> ContactRecorder:
         """Return a recorder of this tool's contacts (points snapped onto its outline)."""
         return ContactRecorder(self.tool_links, self.tool.solid)
-
-    def contacts(self, time: float) -> ContactSample:
-        """Return every contact on the tool now, in the tool frame (on its outline)."""
-        recorder = self.recorder()
-        self.record_contacts(recorder, time)
-        return recorder.samples()[0]
 
     def flange_wrench(self) -> np.ndarray:
         """Return the reaction wrench (fx, fy, fz, mx, my, mz) at the flange joint (raw)."""
