@@ -20,12 +20,14 @@ import threading
 import time
 
 from lifespan_fea import plots
-from lifespan_fea.fea_node import FeaNode, history_to_msgs
+from lifespan_fea.fea_node import FeaNode
 from lifespan_fea.pushes import push_history
-from lifespan_fea.tool import load_tool
 from lifespan_interfaces.srv import EstimateRul, RecordExecution, ResetEpisode, StepEpisode
 from lifespan_sim.scripted import DOOR_STRATEGIES, front_face, offset_policy
 from lifespan_sim.sim_node import SimNode
+from lifespan_tools.guard import call as guarded_call
+from lifespan_tools.messages import history_to_msgs
+from lifespan_tools.tool import load_tool
 import numpy as np
 import rclpy
 from rclpy.context import Context
@@ -38,12 +40,10 @@ TOOLS = ['tool1', 'tool2', 'tool3', 'tool4', 'tool1_notched', 'tool2_notched']
 
 
 def call(client, request):
-    future = client.call_async(request)
-    done = threading.Event()
-    future.add_done_callback(lambda _: done.set())
-    if not done.wait(300.0):
-        raise RuntimeError('no reply from %s' % client.srv_name)
-    return future.result()
+    try:
+        return guarded_call(client, request, timeout_s=300.0)
+    except TimeoutError as exc:
+        raise RuntimeError(str(exc)) from exc
 
 
 def episode(reset, step, estimate, tool_id: str, policy, max_steps: int = 1000):
@@ -134,6 +134,7 @@ def main() -> int:
     ledger = pathlib.Path(tempfile.mkdtemp()) / 'tool1-ledger.json'
     fea = FeaNode(context=context, parameter_overrides=[
         Parameter('precompute_builtin', value=False),
+        Parameter('full_damage_map', value=True),
         Parameter('ledger_path', value=str(ledger))])
     client = Node('demo_client', context=context)
     estimate = client.create_client(EstimateRul, 'estimate_rul')

@@ -12,12 +12,12 @@ Run: env/run.sh python scripts/make_sim_figures.py  (about 2 min; FEA cache reus
 
 import pathlib
 
+from lifespan_bringup_py.strategies import compare_door_strategies, compare_offsets
 from lifespan_fea.plots import plot_rul
 from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
 from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
-from lifespan_sim.scripted import (compare_door_strategies, compare_offsets, DOOR_STRATEGIES,
-                                   offset_policy, run_actions)
+from lifespan_sim.scripted import DOOR_STRATEGIES, offset_policy, run_actions
 import matplotlib
 
 matplotlib.use('Agg')

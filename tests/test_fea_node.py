@@ -5,10 +5,12 @@ import threading
 
 from geometry_msgs.msg import Point, Vector3
 from lifespan_fea.bench import sliding_history
-from lifespan_fea.fea_node import FeaNode, history_to_msgs
+from lifespan_fea.fea_node import FeaNode
 from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_interfaces.msg import LoadSample, PointLoad
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
+from lifespan_tools.guard import call
+from lifespan_tools.messages import history_to_msgs
 import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
@@ -37,11 +39,7 @@ class Graph:
         assert self.estimate.wait_for_service(timeout_sec=10.0)
 
     def call(self, client, request, timeout=60.0):
-        future = client.call_async(request)
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        assert done.wait(timeout), 'no reply'
-        return future.result()
+        return call(client, request, timeout)
 
     def close(self):
         self.executor.shutdown()
@@ -54,6 +52,7 @@ class Graph:
 def graph(ros_context, tmp_path):
     g = Graph(ros_context, [Parameter('cache_dir', value=str(tmp_path / 'cache')),
                             Parameter('precompute_builtin', value=False),
+                            Parameter('full_damage_map', value=True),
                             Parameter('ledger_path', value=str(tmp_path / 'ledger.json'))])
     yield g
     g.close()

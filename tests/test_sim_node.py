@@ -8,6 +8,7 @@ from lifespan_interfaces.msg import LoadSamples
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.scripted import DOOR_STRATEGIES
 from lifespan_sim.sim_node import SimNode
+from lifespan_tools.guard import call
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -34,13 +35,6 @@ def graph(request, ros_context):
     reset = client.create_client(ResetEpisode, 'reset')
     step = client.create_client(StepEpisode, 'step')
     assert reset.wait_for_service(timeout_sec=10.0)
-
-    def call(cli, request):
-        future = cli.call_async(request)
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        assert done.wait(30.0)
-        return future.result()
     yield call, reset, step, seen
     executor.shutdown()
     thread.join(timeout=10.0)

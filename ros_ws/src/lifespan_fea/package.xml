@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lifespan_interfaces</exec_depend>
+  <exec_depend>lifespan_tools</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -16,6 +17,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-shapely</exec_depend>
+  <!-- from pip (no rosdep keys): triangle, rainflow (tests) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,4 +12,5 @@ fea_node:
     precompute_builtin: true    # prepare all built-in tools at start-up
     max_cached_tools: 16
     frame_id: tool
-    full_damage_map: true       # element_damage + markers (~0.2 s instead of ~7 ms)
+    full_damage_map: false      # true: element_damage + markers (~0.2 s instead of ~7 ms)
+    materials_file: ''          # '' = the shipped materials file

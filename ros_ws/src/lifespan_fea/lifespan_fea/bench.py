@@ -17,10 +17,10 @@ from typing import Callable, List
 
 from lifespan_fea.damage import cycle_damage
 from lifespan_fea.fea import von_mises
-from lifespan_fea.history import LoadHistory
 from lifespan_fea.mesh import MeshConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
-from lifespan_fea.tool import load_tool
+from lifespan_tools.history import LoadHistory
+from lifespan_tools.tool import load_tool
 import numpy as np
 import rainflow
 import scipy.sparse.linalg as spla

@@ -7,7 +7,7 @@
   lifespan-fea bench [--scaling]         the per-episode cost benchmark
 
 TOOL is a built-in id or a tool YAML path; HISTORY formats are described in
-:mod:`lifespan_fea.history`.
+:mod:`lifespan_tools.history`.
 """
 
 import argparse
@@ -17,11 +17,11 @@ import pathlib
 import sys
 
 from lifespan_fea import bench, plots
-from lifespan_fea.history import HistoryError, load_history
 from lifespan_fea.mesh import MeshConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
 from lifespan_fea.service import default_cache_dir
-from lifespan_fea.tool import builtin_tool_ids, load_tool, ToolFileError
+from lifespan_tools.history import HistoryError, load_history
+from lifespan_tools.tool import builtin_tool_ids, load_tool, ToolFileError
 
 
 def _model(args) -> ToolModel:

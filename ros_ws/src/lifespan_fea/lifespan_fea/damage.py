@@ -19,7 +19,7 @@ import math
 from typing import Optional, Tuple
 
 from lifespan_fea.rainflow_count import cycle_arrays
-from lifespan_fea.tool import Material
+from lifespan_tools.tool import Material
 import numpy as np
 
 

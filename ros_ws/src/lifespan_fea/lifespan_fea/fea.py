@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import NamedTuple, Sequence, Tuple
 
 from lifespan_fea.mesh import Mesh
-from lifespan_fea.tool import Material
+from lifespan_tools.tool import Material
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -291,7 +291,7 @@ class PlaneStressModel:
         return u
 
     def stresses(self, u: np.ndarray) -> np.ndarray:
-        """Compute centroid stresses, (3, E) or (3, E, k), from displacements."""
+        """Compute the stresses at the elements' stress points, (3, E) or (3, E, k), from u."""
         s = self.S @ u
         return s.reshape((3, self.mesh.n_elements) + s.shape[1:])
 

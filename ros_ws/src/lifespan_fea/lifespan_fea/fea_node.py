@@ -1,7 +1,7 @@
 """
 fea_node: the ``estimate_rul`` service (and ``~/record_execution`` for the damage ledger).
 
-A thin adapter: messages become a :class:`~lifespan_fea.history.LoadHistory`, the
+A thin adapter: messages become a :class:`~lifespan_tools.history.LoadHistory`, the
 :class:`~lifespan_fea.service.RulService` answers, and the answer becomes a message with
 every float converted explicitly (a wrong Python type aborts the process with these
 wheels). After each answer the damage map is published as a MarkerArray.
@@ -9,13 +9,13 @@ wheels). After each answer the damage map is published as a MarkerArray.
 
 import dataclasses
 import threading
-from typing import Sequence
 
-from geometry_msgs.msg import Point, Vector3
-from lifespan_fea.history import HistoryError, LoadHistory
+from geometry_msgs.msg import Point
 from lifespan_fea.service import FeaServiceConfig, PARAMETER_RANGES, RulService
-from lifespan_interfaces.msg import LoadSample, PointLoad
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
+from lifespan_tools.guard import CallbackGuard
+from lifespan_tools.history import HistoryError
+from lifespan_tools.messages import history_from_msgs
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -36,27 +36,9 @@ _DESCRIPTIONS = {
     'ledger_path': "damage ledger file for ~/record_execution ('' = disabled)",
     'precompute_builtin': 'prepare every built-in tool at start-up',
     'max_cached_tools': 'prepared tool models kept in memory',
+    'materials_file': 'materials file that tool files name their material from '
+                      "('' = the shipped one)",
 }
-
-
-def history_from_msgs(samples: Sequence) -> LoadHistory:
-    """``LoadSample[]`` -> validated :class:`LoadHistory` (raises HistoryError)."""
-    time = np.fromiter((s.time for s in samples), dtype=float, count=len(samples))
-    rows = [(i, ld.point, ld.force) for i, s in enumerate(samples) for ld in s.loads]
-    sample = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
-    point = np.array([(r[1].x, r[1].y, r[1].z) for r in rows], dtype=float).reshape(-1, 3)
-    force = np.array([(r[2].x, r[2].y, r[2].z) for r in rows], dtype=float).reshape(-1, 3)
-    return LoadHistory.from_arrays(time, sample, point, force)
-
-
-def history_to_msgs(history: LoadHistory) -> list:
-    """:class:`LoadHistory` -> ``LoadSample[]`` (floats converted explicitly)."""
-    samples = [LoadSample(time=float(t), loads=[]) for t in history.time]
-    for s, p, f in zip(history.sample, history.point, history.force):
-        samples[int(s)].loads.append(PointLoad(
-            point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-            force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2]))))
-    return samples
 
 
 def damage_color(value: float, top: float) -> ColorRGBA:
@@ -76,17 +58,21 @@ class FeaNode(Node):
                                    self._descriptor(f.name, defaults))
         self.declare_parameter('frame_id', 'tool', ParameterDescriptor(
             description='frame of the published damage markers (the tool frame)'))
-        self.declare_parameter('full_damage_map', True, ParameterDescriptor(
+        self.declare_parameter('full_damage_map', False, ParameterDescriptor(
             description='fill element_damage and publish markers (rainflow on every '
-                        'element: ~0.2 s instead of ~7 ms per request)'))
+                        'element: ~0.2 s instead of ~7 ms per request); off = fast path',
+            read_only=True))
         config = FeaServiceConfig(**{
             f.name: self.get_parameter(f.name).value
             for f in dataclasses.fields(FeaServiceConfig)})
         self.service = RulService(config)
-        self.add_on_set_parameters_callback(self._refuse_changes)
+        self.guard = CallbackGuard(self.get_logger())
+        self.add_on_set_parameters_callback(
+            self.guard.parameters(self._refuse_changes, SetParametersResult))
         self.markers = self.create_publisher(MarkerArray, '~/damage_markers', 1)
-        self.create_service(EstimateRul, 'estimate_rul', self._on_estimate)
-        self.create_service(RecordExecution, '~/record_execution', self._on_record)
+        self.create_service(EstimateRul, 'estimate_rul', self.guard.service(self._on_estimate))
+        self.create_service(RecordExecution, '~/record_execution',
+                            self.guard.service(self._on_record))
         self._stop = threading.Event()
         self._warm = None
         if config.precompute_builtin:
@@ -141,7 +127,11 @@ class FeaNode(Node):
                                            y=float(reply.weakest_point[1]), z=0.0)
             response.element_damage = [float(d) for d in reply.element_damage]
             if reply.element_damage and reply.model is not None:
-                self._publish_markers(reply.model, np.asarray(reply.element_damage))
+                try:
+                    self._publish_markers(reply.model, np.asarray(reply.element_damage))
+                except Exception as exc:  # noqa: B902 - the answer stands without markers
+                    reason = self.guard.report('damage markers', exc)
+                    response.message = '; '.join(m for m in (response.message, reason) if m)
         return response
 
     def _on_record(self, request, response):

@@ -8,22 +8,21 @@ damage per execution so far:
 
     left = min_i (1 - D_acc,i) / mean_i,   the weakest element being the argmin.
 
-The file is JSON, written atomically (temp file, fsync, rename), so a crash mid-write
-leaves the previous state intact. It records the tool's content hash and the mesh, and
-refuses to mix in executions of a different tool or mesh.
+The file is JSON, written atomically (``lifespan_tools.atomic.atomic_write``), so a crash
+mid-write leaves the previous state intact. It records the tool's content hash and the
+mesh, and refuses to mix in executions of a different tool or mesh.
 """
 
 from dataclasses import dataclass
 import json
 import math
-import os
 import pathlib
-import tempfile
 import time
 from typing import Optional
 
-from lifespan_fea.history import LoadHistory
 from lifespan_fea.rul import estimate_rul, ToolModel
+from lifespan_tools.atomic import atomic_write
+from lifespan_tools.history import LoadHistory
 import numpy as np
 
 LEDGER_VERSION = 1
@@ -59,25 +58,6 @@ class LedgerState:
     broken: bool
 
 
-def _atomic_write(path: pathlib.Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix='.tmp')
-    try:
-        with os.fdopen(fd, 'w') as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        dir_fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 class DamageLedger:
     """
     Accumulated damage of one physical tool, persisted at ``path``.
@@ -106,19 +86,33 @@ class DamageLedger:
     def _load(self) -> None:
         try:
             doc = json.loads(self.path.read_text())
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError) as exc:      # UnicodeDecodeError is a ValueError
             raise LedgerError('%s: cannot read the ledger: %s' % (self.path, exc)) from exc
+        if not isinstance(doc, dict):
+            raise LedgerError('%s: not a ledger (a JSON object is expected, got %s)'
+                              % (self.path, type(doc).__name__))
         ident = self._identity()
         for key, value in ident.items():
             if doc.get(key) != value:
                 raise LedgerError('%s: ledger belongs to %s=%r, not %r'
                                   % (self.path, key, doc.get(key), value))
-        acc = np.asarray(doc['accumulated_damage'], dtype=float)
-        if acc.shape != self.accumulated.shape or not np.all(np.isfinite(acc)):
+        executions, log = doc.get('executions'), doc.get('log', [])
+        if isinstance(executions, bool) or not isinstance(executions, int) or executions < 0:
+            raise LedgerError('%s: executions must be a count >= 0, got %r'
+                              % (self.path, executions))
+        if not isinstance(log, list):
+            raise LedgerError('%s: log must be a list' % self.path)
+        try:
+            acc = np.asarray(doc.get('accumulated_damage'), dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise LedgerError('%s: accumulated damage is malformed: %s'
+                              % (self.path, exc)) from exc
+        if acc.shape != self.accumulated.shape or not np.all(np.isfinite(acc)) \
+                or np.any(acc < 0):
             raise LedgerError('%s: accumulated damage is malformed' % self.path)
         self.accumulated = acc
-        self.executions = int(doc['executions'])
-        self.log = list(doc.get('log', []))
+        self.executions = executions
+        self.log = list(log)
 
     def record(self, history: LoadHistory, note: Optional[str] = None) -> LedgerState:
         """Add one execution's damage and persist the ledger atomically."""
@@ -137,7 +131,7 @@ class DamageLedger:
             entry['note'] = note
         doc = dict(self._identity(), version=LEDGER_VERSION, executions=executions,
                    accumulated_damage=accumulated.tolist(), log=self.log + [entry])
-        _atomic_write(self.path, json.dumps(doc))
+        atomic_write(self.path, json.dumps(doc))
         self.accumulated, self.executions, self.log = accumulated, executions, doc['log']
         return state
 

@@ -11,7 +11,7 @@ mid-points of edges (0, 1), (1, 2) and (2, 0).
 from dataclasses import dataclass
 import math
 
-from lifespan_fea.tool import Tool
+from lifespan_tools.tool import Tool
 import numpy as np
 from scipy.spatial import cKDTree
 import shapely

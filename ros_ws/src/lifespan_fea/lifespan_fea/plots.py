@@ -14,7 +14,7 @@ import matplotlib
 matplotlib.use('Agg')
 
 from lifespan_fea.mesh import Mesh  # noqa: E402, I100 - after selecting the backend
-from lifespan_fea.tool import Tool  # noqa: E402
+from lifespan_tools.tool import Tool  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 import matplotlib.colors as mcolors  # noqa: E402, I100
 import matplotlib.pyplot as plt  # noqa: E402

@@ -10,8 +10,8 @@ while the force ramps up, pulsates with stick-slip and ramps down.
 import math
 from typing import Tuple
 
-from lifespan_fea.history import LoadHistory
-from lifespan_fea.tool import Tool
+from lifespan_tools.history import LoadHistory
+from lifespan_tools.tool import Tool
 import numpy as np
 from shapely.geometry import LineString
 

@@ -3,21 +3,23 @@ Precomputed stress response to unit nodal loads, and its on-disk cache.
 
 Linear elasticity makes an episode's stress history a sum of unit responses: a load F at a
 point becomes nodal forces w_k F on a few nodes (:class:`~lifespan_fea.fea.LoadMapper`), and
-the centroid stresses are sum_k w_k (F_x R[2 n_k] + F_y R[2 n_k + 1]), R[j] the stresses of
-a unit force on dof j. R is computed once per tool and mesh for every outline node (where
-contacts happen), by batched solves with one factorisation; rows for other nodes (loads
-inside the plate) are computed on first use. The outline part is cached on disk, keyed by
+the stresses at the elements' stress points (:attr:`Mesh.stress_lam`) are
+sum_k w_k (F_x R[2 n_k] + F_y R[2 n_k + 1]), R[j] the stresses of a unit force on dof j.
+R is computed once per tool and mesh for every outline node (where contacts happen), by
+batched solves with one factorisation; rows for other nodes (loads inside the plate) are
+computed on first use. The outline part is cached on disk, keyed by
 a hash of the tool file's content, the mesh parameters and the code version.
 """
 
 import hashlib
-import os
 import pathlib
-import tempfile
 from typing import Callable, Optional
+import zipfile
+import zlib
 
 from lifespan_fea.fea import PlaneStressModel
 from lifespan_fea.mesh import Mesh
+from lifespan_tools.atomic import atomic_write
 import numpy as np
 
 #: Bump when the FEA or the cache layout changes, so old caches are not reused.
@@ -55,7 +57,7 @@ def cache_key(content_hash: str, mesh_key: str) -> str:
 
 class ResponseBasis:
     """
-    Rows R[dof] (3E,) of centroid stresses (sxx | syy | sxy blocks) per unit nodal force.
+    Rows R[dof] (3E,) of stress-point stresses (sxx | syy | sxy blocks) per unit nodal force.
 
     :param mesh: the tool mesh.
     :param model_factory: builds the factorised :class:`PlaneStressModel`; called only when
@@ -186,40 +188,47 @@ class ResponseBasis:
 
     # -- disk cache ---------------------------------------------------------------------
     def save(self, path: pathlib.Path) -> None:
-        """Write the known rows atomically (temp file, fsync, rename)."""
-        path = pathlib.Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix='.tmp')
-        try:
-            with os.fdopen(fd, 'wb') as fh:
-                np.savez(fh, row_of=self._row_of, rows=self._rows, q_of=self._q_of,
-                         qn=self._qn, edge_gain=self._edge_gain, edge_slot=self._edge_slot,
-                         n_dof=np.int64(self.n_dof), width=np.int64(self.width))
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        """Write the known rows atomically (:func:`~lifespan_tools.atomic.atomic_write`)."""
+        atomic_write(path, lambda fh: np.savez(
+            fh, row_of=self._row_of, rows=self._rows, q_of=self._q_of, qn=self._qn,
+            edge_gain=self._edge_gain, edge_slot=self._edge_slot,
+            n_dof=np.int64(self.n_dof), width=np.int64(self.width)))
 
     def load(self, path: pathlib.Path) -> bool:
-        """Read rows from ``path``; False (and nothing changed) if absent or not matching."""
+        """
+        Read rows from ``path``; False (and nothing changed) if absent or not matching.
+
+        A cache file that cannot be trusted (missing, truncated, corrupt, of another shape,
+        not finite) is reported as absent, and the caller recomputes it.
+        """
         try:
             with np.load(path, allow_pickle=False) as data:
                 if int(data['n_dof']) != self.n_dof or int(data['width']) != self.width:
                     return False
-                row_of, rows = data['row_of'], data['rows']
-                q_of, qn = data['q_of'], data['qn']
-                edge_gain, edge_slot = data['edge_gain'], data['edge_slot']
-        except (OSError, KeyError, ValueError):
+                arrays = {k: data[k] for k in ('row_of', 'rows', 'q_of', 'qn', 'edge_gain',
+                                               'edge_slot')}
+        except (OSError, EOFError, KeyError, ValueError, TypeError, zipfile.BadZipFile,
+                zlib.error):
+            return False
+        row_of, rows, q_of, qn = (arrays[k] for k in ('row_of', 'rows', 'q_of', 'qn'))
+        edge_gain, edge_slot = arrays['edge_gain'], arrays['edge_slot']
+        index_ok = all(a.ndim == 1 and a.dtype.kind in 'iu' for a in (row_of, q_of, edge_slot))
+        if not index_ok or row_of.shape != (self.n_dof,) \
+                or q_of.shape != (len(self.mesh.nodes),) \
+                or edge_slot.shape != (len(self.mesh.boundary_edges),):
             return False
         if rows.shape != (int(np.sum(row_of >= 0)), self.width) or not np.all(np.isfinite(rows)):
             return False
-        if qn.shape != (int(np.sum(q_of >= 0)), self.mesh.n_elements):
+        if qn.shape != (int(np.sum(q_of >= 0)), self.mesh.n_elements) \
+                or not np.all(np.isfinite(qn)):
+            return False
+        if edge_gain.shape != (int(np.sum(edge_slot >= 0)), 2, self.mesh.n_elements) \
+                or not np.all(np.isfinite(edge_gain)):
+            return False
+        if np.any(row_of >= len(rows)) or np.any(q_of >= len(qn)) \
+                or np.any(edge_slot >= len(edge_gain)):
             return False
         self._row_of, self._rows = row_of.astype(np.int64), rows
         self._q_of, self._qn = q_of.astype(np.int64), qn
-        if edge_gain.shape != (int(np.sum(edge_slot >= 0)), 2, self.mesh.n_elements):
-            return False
         self._edge_gain, self._edge_slot = edge_gain, edge_slot.astype(np.int64)
         return True

@@ -19,10 +19,10 @@ from lifespan_fea.damage import (all_damage, bound_from_extent, DamageConfig, ma
                                  rul_from_damage)
 from lifespan_fea.fea import (edge_shape, LoadMapper, LoadMapperConfig, Placement,
                               PlaneStressModel, von_mises)
-from lifespan_fea.history import LoadHistory
 from lifespan_fea.mesh import Mesh, mesh_tool, MeshConfig
 from lifespan_fea.response import cache_key, ResponseBasis
-from lifespan_fea.tool import load_tool, Tool
+from lifespan_tools.history import LoadHistory
+from lifespan_tools.tool import load_tool, Tool
 import numpy as np
 import scipy.sparse as sp
 
@@ -81,6 +81,7 @@ class ToolModel:
             key = cache_key(tool.content_hash, config.mesh.key())
             self.cache_path = pathlib.Path(cache_dir) / ('%s-%s.npz' % (tool.name, key))
         self.loaded_from_cache = False
+        self.cache_error = ''
         if precompute:
             self.prepare()
 
@@ -97,7 +98,10 @@ class ToolModel:
             return
         self.basis.precompute_outline()
         if self.cache_path is not None:
-            self.basis.save(self.cache_path)
+            try:
+                self.basis.save(self.cache_path)
+            except OSError as exc:       # an unwritable cache costs time, not the answer
+                self.cache_error = '%s: cannot write the cache: %s' % (self.cache_path, exc)
 
     def _contacts(self, history: LoadHistory):
         """Per-contact nodes (L, 6) and nodal weights (L, 6) (unused slots weigh 0)."""

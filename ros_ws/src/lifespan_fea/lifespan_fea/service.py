@@ -17,12 +17,12 @@ from typing import Dict, List, Optional, Tuple
 
 from lifespan_fea.damage import DamageConfig
 from lifespan_fea.fea import FeaError, LoadMapperConfig
-from lifespan_fea.history import HistoryError, LoadHistory
 from lifespan_fea.ledger import DamageLedger, LedgerError
 from lifespan_fea.mesh import MeshConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
-from lifespan_fea.tool import (builtin_tool_ids, MATERIALS_FILE, parse_tool, resolve_tool_path,
-                               ToolFileError)
+from lifespan_tools.history import HistoryError, LoadHistory
+from lifespan_tools.tool import (builtin_tool_ids, MATERIALS_FILE, parse_tool,
+                                 resolve_tool_path, ToolFileError)
 
 
 def default_cache_dir() -> pathlib.Path:
@@ -55,6 +55,8 @@ class FeaServiceConfig:
     :param ledger_path: damage ledger for ``record_execution`` ('' = service disabled).
     :param precompute_builtin: prepare every built-in tool at start-up.
     :param max_cached_tools: prepared tool models kept in memory.
+    :param materials_file: the materials file that tool files name their material from
+        ('' = the shipped one, :data:`~lifespan_tools.tool.MATERIALS_FILE`).
     """
 
     tool: str = 'tool1'
@@ -67,6 +69,7 @@ class FeaServiceConfig:
     ledger_path: str = ''
     precompute_builtin: bool = True
     max_cached_tools: int = 16
+    materials_file: str = ''
 
     def __post_init__(self):
         for name, (lo, hi) in PARAMETER_RANGES.items():
@@ -76,6 +79,12 @@ class FeaServiceConfig:
                 raise ValueError('%s must lie in [%g, %g], got %r' % (name, lo, hi, value))
         if not isinstance(self.tool, str) or not self.tool:
             raise ValueError('tool must be a built-in id or a tool YAML path')
+        if not isinstance(self.materials_file, str):
+            raise ValueError('materials_file must be a path or empty')
+
+    def materials_path(self) -> pathlib.Path:
+        """Return the materials file in use."""
+        return pathlib.Path(self.materials_file) if self.materials_file else MATERIALS_FILE
 
     def fea_config(self) -> FeaConfig:
         """Return the FEA options these parameters stand for."""
@@ -152,11 +161,17 @@ class RulService:
             data.decode()
         except (OSError, UnicodeDecodeError) as exc:
             raise ToolFileError('%s: cannot read: %s' % (path, exc)) from exc
-        key = hashlib.sha256(data + MATERIALS_FILE.read_bytes()).hexdigest()
+        materials = self.config.materials_path()
+        try:
+            materials_data = materials.read_bytes()
+        except OSError as exc:
+            raise ToolFileError('%s: cannot read the materials file: %s'
+                                % (materials, exc)) from exc
+        key = hashlib.sha256(data + materials_data).hexdigest()
         with self._lock:
             model = self._models.get(key)
             if model is None:
-                parsed = parse_tool(data.decode(), str(path))
+                parsed = parse_tool(data.decode(), str(path), materials)
                 model = ToolModel(parsed, self.fea_config, self.config.cache_path())
                 if len(self._models) >= self.config.max_cached_tools:
                     self._models.pop(next(iter(self._models)))

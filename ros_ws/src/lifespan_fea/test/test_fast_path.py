@@ -4,9 +4,9 @@ import math
 
 from lifespan_fea.bench import sliding_history
 from lifespan_fea.damage import all_damage
-from lifespan_fea.history import HistoryError, LoadHistory
 from lifespan_fea.rul import direct_stress_history, estimate_rul, ToolModel
-from lifespan_fea.tool import parse_tool, TOOLS_DIR
+from lifespan_tools.history import HistoryError, LoadHistory
+from lifespan_tools.tool import parse_tool, TOOLS_DIR
 import numpy as np
 import pytest
 

@@ -2,7 +2,7 @@
 
 from lifespan_fea.fea import FeaError, LoadMapper, PlaneStressModel
 from lifespan_fea.mesh import Mesh, mesh_tool, MeshConfig
-from lifespan_fea.tool import parse_tool
+from lifespan_tools.tool import parse_tool
 import numpy as np
 import pytest
 

@@ -4,10 +4,10 @@ import json
 import math
 
 from lifespan_fea.cli import main as cli_main
-from lifespan_fea.history import load_history, save_history
 from lifespan_fea.ledger import DamageLedger, LedgerError
 from lifespan_fea.pushes import push_history
 from lifespan_fea.rul import estimate_rul, ToolModel
+from lifespan_tools.history import load_history, save_history
 import numpy as np
 import pytest
 

@@ -5,7 +5,7 @@ import math
 from lifespan_fea.damage import (cycle_damage, damage_bounds, DamageConfig, element_damage,
                                  max_damage, rul_from_damage)
 from lifespan_fea.rainflow_count import cycle_arrays, extract_cycles, reversals
-from lifespan_fea.tool import Material
+from lifespan_tools.tool import Material
 import numpy as np
 import pytest
 import rainflow

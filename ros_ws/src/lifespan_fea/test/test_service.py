@@ -2,7 +2,7 @@
 
 from lifespan_fea.bench import sliding_history
 from lifespan_fea.service import FeaServiceConfig, RulService
-from lifespan_fea.tool import TOOLS_DIR
+from lifespan_tools.tool import TOOLS_DIR
 import pytest
 
 

@@ -8,29 +8,21 @@ A task subclasses :class:`ToolTaskEnv`, builds its scene in ``__init__`` after c
 ``super().__init__``, and calls :meth:`ToolTaskEnv.move` from ``step``.
 """
 
+import contextlib
+import ctypes
 from dataclasses import dataclass, fields
 import math
 import os
+import sys
 from typing import List, Optional, Sequence, Tuple
 
 import gymnasium as gym
-from lifespan_fea.history import LoadHistory
-from lifespan_fea.tool import load_tool
-from lifespan_sim.contacts import ContactSample
 from lifespan_sim.robot import UR5eWithTool
+from lifespan_tools.history import LoadHistory
+from lifespan_tools.tool import load_tool
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
-
-
-def samples_to_history(samples: Sequence[ContactSample]) -> LoadHistory:
-    """List of :class:`ContactSample` -> :class:`LoadHistory` (one sample per substep)."""
-    time = [s.time for s in samples]
-    counts = [len(s.points) for s in samples]
-    sample = np.repeat(np.arange(len(samples)), counts)
-    point = np.vstack([s.points for s in samples]) if samples else np.zeros((0, 3))
-    force = np.vstack([s.forces for s in samples]) if samples else np.zeros((0, 3))
-    return LoadHistory.from_arrays(time, sample, point, force)
 
 
 @dataclass(frozen=True)
@@ -67,11 +59,22 @@ class TaskConfig:
 
 
 def check_ranges(ranges: object) -> None:
-    """Raise ValueError unless every field of a dataclass is a range (lo, hi), 0 <= lo <= hi."""
+    """
+    Raise ValueError unless every field of a dataclass is a range (lo, hi), 0 < lo <= hi.
+
+    Every randomized quantity (a mass, a friction coefficient, a spring factor) must be
+    positive: a zero mass makes a pybullet body static, a zero friction makes the task
+    impossible.
+    """
     for f in fields(ranges):
-        lo, hi = getattr(ranges, f.name)
-        if not (0 <= lo <= hi < math.inf):
-            raise ValueError('%s must be a range (lo, hi) with 0 <= lo <= hi' % f.name)
+        value = getattr(ranges, f.name)
+        try:
+            lo, hi = (float(v) for v in value)
+        except (TypeError, ValueError):
+            raise ValueError('%s must be a range (lo, hi), got %r' % (f.name, value)) from None
+        if not (0 < lo <= hi < math.inf):
+            raise ValueError('%s must be a range (lo, hi) with 0 < lo <= hi < inf, got %r'
+                             % (f.name, value))
 
 
 def draw(ranges: object, rng: np.random.Generator) -> dict:
@@ -79,38 +82,28 @@ def draw(ranges: object, rng: np.random.Generator) -> dict:
     return {f.name: float(rng.uniform(*getattr(ranges, f.name))) for f in fields(ranges)}
 
 
-def window_average(samples: Sequence[ContactSample], window_s: float) -> List[ContactSample]:
+@contextlib.contextmanager
+def silent_stdout():
     """
-    Average the contact loads over consecutive windows of ``window_s`` (box filter).
+    Send what C code prints to standard output to /dev/null while inside.
 
-    Each window becomes one sample that holds every contact of its substeps with the
-    forces divided by the number of substeps, stamped with the window's last time. The
-    FEA is linear in the loads, so the stress of a window's sample is exactly the mean
-    stress over its substeps: the stress history is box-filtered and decimated. Windows
-    are counted from the first sample; ``window_s`` <= 0 returns the samples unchanged.
+    pybullet prints ``argv[0]=`` at every connect, with C stdio, into the output of
+    whatever builds an environment (the demo, a script piped into another program).
+    Python's ``sys.stdout`` cannot catch that, so file descriptor 1 itself is redirected,
+    and C's buffers are flushed before it is restored.
     """
-    if window_s <= 0.0 or not samples:
-        return list(samples)
-    t0 = samples[0].time
-    out: List[ContactSample] = []
-    group: List[ContactSample] = []
-    key = None
-    for s in samples:
-        k = int(np.floor((s.time - t0) / window_s + 1e-9))
-        if group and k != key:
-            out.append(_merged(group))
-            group = []
-        key = k
-        group.append(s)
-    out.append(_merged(group))
-    return out
-
-
-def _merged(group: List[ContactSample]) -> ContactSample:
-    n = len(group)
-    points = np.vstack([s.points for s in group])
-    forces = np.vstack([s.forces for s in group]) / n
-    return ContactSample(group[-1].time, points, forces)
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        libc.fflush(None)
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
 
 
 def check_action(action, size: int) -> np.ndarray:
@@ -147,8 +140,9 @@ class ToolTaskEnv(gym.Env):
         self.render_mode = render_mode
         if gui and not os.environ.get('DISPLAY'):
             raise ValueError('gui=True needs a display (DISPLAY is not set)')
-        self.client = c = BulletClient(
-            connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        with silent_stdout():
+            self.client = c = BulletClient(
+                connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         c.setGravity(0.0, 0.0, -9.81)
         c.setTimeStep(1.0 / physics_hz)
         self.floor = c.createMultiBody(0, c.createCollisionShape(c.GEOM_PLANE))
@@ -158,18 +152,18 @@ class ToolTaskEnv(gym.Env):
         self._time = 0.0
         self._steps = 0
         self._done = True
-        self.history: List[ContactSample] = []
+        self.history: List[LoadHistory] = []
 
     def move(self, waypoints: List[np.ndarray], substeps: int,
-             before_substep=None) -> Tuple[List[ContactSample], np.ndarray]:
+             before_substep=None) -> Tuple[LoadHistory, np.ndarray]:
         """
         Follow joint way-points over ``substeps`` physics steps, recording the contacts.
 
         ``waypoints[0]`` is the current configuration; joint targets are interpolated
         between way-points. ``before_substep`` (if given) is called before every physics
-        step (e.g. springs). Returns the step's contact samples and the flange wrench
-        (median over the substeps: pybullet's joint F/T sensor spikes on contact impacts,
-        bullet3#4486).
+        step (e.g. springs). Returns the step's loads (one sample per substep) and the
+        flange wrench (median over the substeps: pybullet's joint F/T sensor spikes on
+        contact impacts, bullet3#4486).
         """
         n_way = len(waypoints) - 1
         recorder, wrenches = self.robot.recorder(), []
@@ -188,8 +182,8 @@ class ToolTaskEnv(gym.Env):
             wrenches.append(self.robot.flange_wrench())
             if self.substep_hook is not None:
                 self.substep_hook(k)
-        loads = recorder.samples()
-        self.history.extend(loads)
+        loads = recorder.history()
+        self.history.append(loads)
         return loads, np.median(np.asarray(wrenches), axis=0)
 
     def _begin_episode(self) -> None:
@@ -219,11 +213,11 @@ class ToolTaskEnv(gym.Env):
         Return the episode's contact loads so far, as the FEA's input.
 
         :param window_s: 0 (default): one sample per physics substep. > 0: the loads
-            averaged over windows of this length (:func:`window_average`), which removes
-            the contact solver's substep-to-substep jitter that rainflow would otherwise
-            count as stress cycles (see the package README).
+            averaged over windows of this length (:meth:`LoadHistory.window_average`),
+            which removes the contact solver's substep-to-substep jitter that rainflow
+            would otherwise count as stress cycles (see the package README).
         """
-        return samples_to_history(window_average(self.history, window_s))
+        return LoadHistory.concat(self.history).window_average(window_s)
 
     def close(self):
         """Disconnect (safe to call twice)."""

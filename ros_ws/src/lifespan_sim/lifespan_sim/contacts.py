@@ -1,5 +1,5 @@
 """
-Contact loads on the tool, in the tool frame, in the form of DESIGN.md's ``LoadSample``.
+Contact loads on the tool, in the tool frame, as a :class:`~lifespan_tools.history.LoadHistory`.
 
 For each pybullet contact between a tool link (body A) and anything else (body B), the
 force applied to the tool is the normal force along ``contactNormalOnB`` (which points from
@@ -12,27 +12,14 @@ the other body, i.e. just off the tool's outline. :func:`snap_to_outline` moves 
 them; points farther off are left as they are and the FEA rejects them with an error.
 """
 
-from dataclasses import dataclass
 from typing import Iterable, Sequence
 
+from lifespan_tools.history import LoadHistory
 import numpy as np
 import shapely
 
 #: Contact points up to this far outside the tool's outline are moved onto it, m.
 SNAP_M = 0.005
-
-
-@dataclass(frozen=True, eq=False)
-class ContactSample:
-    """Every contact on the tool at one physics substep (tool frame, SI)."""
-
-    time: float
-    points: np.ndarray      # (k, 3) m
-    forces: np.ndarray      # (k, 3) N, applied to the tool
-
-    def as_dict(self) -> dict:
-        """Plain form for ``info`` dicts: {'time', 'points', 'forces'}."""
-        return {'time': self.time, 'points': self.points, 'forces': self.forces}
 
 
 def _force_rows(contact_points: Iterable[tuple], links: set) -> list:
@@ -73,10 +60,10 @@ class ContactRecorder:
         self._poses.append((tool_position, tool_rotation))
         self._rows.append(_force_rows(contact_points, self.links))
 
-    def samples(self) -> list:
-        """Return the recorded substeps as :class:`ContactSample` (tool frame); clear."""
+    def history(self) -> LoadHistory:
+        """Return the recorded substeps (one sample each, tool frame), then clear them."""
         counts = [len(r) for r in self._rows]
-        out = []
+        points = forces = np.zeros((0, 3))
         if sum(counts):
             rows = np.array([row for r in self._rows for row in r], dtype=float)
             which = np.repeat(np.arange(len(counts)), counts)
@@ -87,14 +74,8 @@ class ContactRecorder:
             forces = np.einsum('ki,kij->kj', rows[:, 3:], rot)
             if self.solid is not None:
                 points = snap_to_outline(points, self.solid)
-            bounds = np.concatenate([[0], np.cumsum(counts)])
-        empty = np.zeros((0, 3))
-        for i, t in enumerate(self._times):
-            if counts[i]:
-                sl = slice(bounds[i], bounds[i + 1])
-                out.append(ContactSample(t, points[sl], forces[sl]))
-            else:
-                out.append(ContactSample(t, empty, empty))
+        out = LoadHistory.from_arrays(self._times, np.repeat(np.arange(len(counts)), counts),
+                                      points, forces, min_samples=0)
         self._times, self._poses, self._rows = [], [], []
         return out
 

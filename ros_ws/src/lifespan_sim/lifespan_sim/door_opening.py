@@ -287,7 +287,7 @@ class DoorOpeningEnv(ToolTaskEnv):
         success = door >= cfg.target_angle_rad
         truncated = (not success) and self._steps >= cfg.max_episode_steps
         self._done = success or truncated
-        info = {'loads': [s.as_dict() for s in loads], 'task_success': bool(success),
+        info = {'loads': loads, 'task_success': bool(success),
                 'ee_wrench': wrench, 'params': dict(self.params)}
         return obs, door / cfg.target_angle_rad, bool(success), bool(truncated), info
 

@@ -12,7 +12,8 @@ followed through inverse kinematics and joint position control during the contro
 - success (terminated): the object's centre inside the goal zone; T = 20 steps.
 
 Every physics substep the tool's contacts are recorded in the tool frame (the FEA's input)
-and returned in ``info['loads']`` (one ``{'time', 'points', 'forces'}`` per substep); so is
+and returned in ``info['loads']`` (a :class:`~lifespan_tools.history.LoadHistory`, one sample
+per substep); so is
 the flange wrench of the step (``info['ee_wrench']``, fx fy fz mx my mz).
 """
 
@@ -156,7 +157,7 @@ class ObjectMovingEnv(ToolTaskEnv):
         terminated = success
         truncated = (not terminated) and self._steps >= cfg.max_episode_steps
         self._done = terminated or truncated
-        info = {'loads': [s.as_dict() for s in loads], 'ee_wrench': wrench,
+        info = {'loads': loads, 'ee_wrench': wrench,
                 'task_success': success, 'params': dict(self.params)}
         return obs, reward, terminated, truncated, info
 

@@ -12,10 +12,10 @@ import pathlib
 import tempfile
 from typing import Optional, Sequence, Tuple
 
-from lifespan_fea.tool import Tool
 from lifespan_sim.contacts import ContactRecorder
 from lifespan_sim.tool_body import tool_links
 from lifespan_sim.ur5e import EFFORT_NM, JOINTS, solve_ik, urdf as ur5e_urdf
+from lifespan_tools.tool import Tool
 import numpy as np
 
 # Flange pointing down (z = -world z), tool +y along world +x: columns are the tool axes.

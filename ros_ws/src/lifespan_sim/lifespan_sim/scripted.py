@@ -4,11 +4,13 @@ Scripted reference strategies: the same task solved with different parts of the 
 Object-Moving: push the object to the goal with the front face, touching it at a chosen
 offset ``u`` along the face (tool x, m): near the strong side rod, in the middle, or near
 the weak one. A proportional law keeps the offset while the tool advances.
+
+The RULs these strategies give need the FEA, which the robot side does not import: they
+are compared in :mod:`lifespan_bringup_py.strategies`.
 """
 
 from typing import Dict
 
-from lifespan_fea.rul import estimate_rul, ToolModel
 import numpy as np
 
 
@@ -49,21 +51,6 @@ def front_face(tool) -> tuple:
     return float(top[:, 0].min()), float(top[:, 0].max())
 
 
-def compare_offsets(env, model: ToolModel, fractions=(-0.7, 0.0, 0.7), seed: int = 0):
-    """
-    RUL of front-face pushes at fractions of the face's half-width from its centre.
-
-    Returns ``{offset_m: (success, steps, rul)}``.
-    """
-    lo, hi = front_face(model.tool)
-    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    out = {}
-    for u in (centre + f * half for f in fractions):
-        run = push_at_offset(env, u, seed)
-        out[u] = (run['success'], run['steps'], estimate_rul(model, run['history']).rul)
-    return out
-
-
 #: Door-Opening: open-loop action sequences (rotation about x, y, z per step), all from
 #: the ready-to-open pose. "press, pull and lift": press the handle straight down with the
 #: face above the lever, then pull, lifting as the handle comes back up; "press, then turn
@@ -92,16 +79,3 @@ def run_actions(env, actions, seed: int = 0) -> Dict[str, object]:
             break
     return {'success': success, 'steps': steps, 'history': env.load_history(),
             'observations': np.array(observations)}
-
-
-def compare_door_strategies(env, model: ToolModel, strategies=None, seed: int = 0):
-    """
-    RUL of the Door-Opening strategies (default :data:`DOOR_STRATEGIES`).
-
-    Returns ``{name: (success, steps, rul)}``.
-    """
-    out = {}
-    for name, actions in (strategies or DOOR_STRATEGIES).items():
-        run = run_actions(env, actions, seed)
-        out[name] = (run['success'], run['steps'], estimate_rul(model, run['history']).rul)
-    return out

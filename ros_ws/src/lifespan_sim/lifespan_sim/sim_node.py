@@ -9,15 +9,19 @@ object pose (``~/object_pose``, Object-Moving) or the door and handle angles
 (``~/door_state``, a JointState with ``door_hinge`` and ``door_handle``, Door-Opening).
 """
 
+import dataclasses
 import os
 
 from geometry_msgs.msg import Point, PoseStamped, Vector3, Wrench, WrenchStamped
-from lifespan_interfaces.msg import LoadSample, LoadSamples, PointLoad
+from lifespan_interfaces.msg import LoadSamples
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv, DoorRandomization
 from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv, Randomization
 from lifespan_sim.sim_service import SimService
 from lifespan_sim.ur5e import JOINTS
+from lifespan_tools.guard import CallbackGuard
+from lifespan_tools.messages import history_to_msgs
+from lifespan_tools.tool import load_tool
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -36,17 +40,6 @@ TASKS = {
 def _range(lo: float, hi: float, text: str) -> ParameterDescriptor:
     return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
         FloatingPointRange(from_value=float(lo), to_value=float(hi))])
-
-
-def loads_to_msgs(samples):
-    """Convert ContactSample objects to LoadSample messages (tool frame, SI)."""
-    out = []
-    for s in samples:
-        out.append(LoadSample(time=float(s.time), loads=[
-            PointLoad(point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                      force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])))
-            for p, f in zip(s.points, s.forces)]))
-    return out
 
 
 class SimNode(Node):
@@ -69,8 +62,9 @@ class SimNode(Node):
             description='pybullet GUI window (needs a display)', read_only=True))
         defaults = config_cls()
         dr = defaults.randomization
-        self.declare_parameter('control_period_s', defaults.control_period_s,
-                               _range(0.01, 2.0, 'control period (s)'))
+        self.declare_parameter('control_period_s', 0.0, _range(
+            0.0, 2.0, "control period (s); 0 = the task's own (Object-Moving 0.25 s, "
+            'Door-Opening 0.5 s)'))
         self.declare_parameter('physics_hz', defaults.physics_hz,
                                _range(60.0, 2000.0, 'physics rate (Hz)'))
         for name in randomized:
@@ -81,19 +75,25 @@ class SimNode(Node):
             'tool', 'seed', 'gui', 'control_period_s', 'physics_hz')}
         rand = rand_cls(*[(self.get_parameter(n + '_min').value,
                            self.get_parameter(n + '_max').value) for n in randomized])
-        self._make_env = lambda tool: env_cls(
-            config_cls(tool=tool, control_period_s=p['control_period_s'],
-                       physics_hz=p['physics_hz'], randomization=rand), gui=bool(p['gui']))
+        base = config_cls(physics_hz=p['physics_hz'], randomization=rand)
+        if p['control_period_s'] > 0.0:
+            base = dataclasses.replace(base, control_period_s=p['control_period_s'])
+        self._config_for = lambda tool: dataclasses.replace(base, tool=tool)
+        self._env_cls, self._gui = env_cls, bool(p['gui'])
         if p['gui'] and not os.environ.get('DISPLAY'):
             raise ValueError('gui=true needs a display (DISPLAY is not set)')
+        self.guard = CallbackGuard(self.get_logger())
         self.sim = SimService(None, seed=int(p['seed']))
         self.env = None
-        problem = self._use_tool(p['tool'])
+        problem = self._check_tool(p['tool']) or self._use_tool(p['tool'])
         if problem:
             self.sim.use(None, problem + '; set the tool parameter to a usable tool')
             self.get_logger().error('%s; reset answers success=false until the tool '
                                     'parameter is set to a usable tool' % problem)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(
+            self.guard.parameters(self._on_set_parameters, SetParametersResult))
+        self.add_post_set_parameters_callback(
+            self.guard.action(self._after_set_parameters, self._no_env))
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
         self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
         if task == 'object_moving':
@@ -101,36 +101,67 @@ class SimNode(Node):
         else:
             self.state_pub = self.create_publisher(JointState, '~/door_state', 10)
         self.loads_pub = self.create_publisher(LoadSamples, '~/tool_loads', 10)
-        self.create_service(ResetEpisode, 'reset', self._on_reset)
-        self.create_service(StepEpisode, 'step', self._on_step)
+        self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
+        self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
         self.get_logger().info('sim_node serving: %s with %s' % (
             task, p['tool'] if self.env is not None else 'no usable tool'))
 
-    def _use_tool(self, tool: str) -> str:
-        """Build the task with ``tool``; return '' or the reason it cannot be used."""
+    def _check_tool(self, tool) -> str:
+        """Return '' if ``tool`` can be used by the task, else the reason (nothing built)."""
+        if not isinstance(tool, str):
+            return 'tool must be a string (a built-in id or a tool YAML path)'
         try:
-            env = self._make_env(tool)
+            self._config_for(tool)        # the task's own checks (e.g. Tool4 on the door)
+            load_tool(tool)
         except (ValueError, OSError) as exc:       # ToolFileError is a ValueError
             return 'tool %r cannot be used: %s' % (tool, exc)
-        if self.env is not None:
-            self.env.close()
-        self.env = env
-        self.sim.use(env)
         return ''
 
+    def _use_tool(self, tool: str) -> str:
+        """
+        Build the task with ``tool`` and swap it in; return '' or the reason it failed.
+
+        The new environment is built completely before the swap, and the swap holds the
+        service's lock, so a request sees either the old tool or the new one.
+        """
+        try:
+            env = self._env_cls(self._config_for(tool), gui=self._gui)
+        except (ValueError, OSError, RuntimeError) as exc:
+            return 'tool %r cannot be used: %s' % (tool, exc)
+        old = self.sim.use(env)
+        self.env = env
+        if old is not None:
+            old.close()
+        return ''
+
+    def _no_env(self, reason: str) -> None:
+        old = self.sim.use(None, reason + '; set the tool parameter to a usable tool')
+        self.env = None
+        if old is not None:
+            old.close()
+
     def _on_set_parameters(self, params) -> SetParametersResult:
+        """Validate only: nothing changes unless every parameter of the request is valid."""
         for param in params:
             if param.name != 'tool':
                 return SetParametersResult(successful=False,
                                            reason='%s is read-only' % param.name)
-            if not isinstance(param.value, str):
-                return SetParametersResult(successful=False, reason='tool must be a string')
-            problem = self._use_tool(param.value)
+            problem = self._check_tool(param.value)
             if problem:
                 return SetParametersResult(successful=False, reason=problem)
-            self.get_logger().info('tool is now %s (any episode in progress ended)'
-                                   % param.value)
         return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, params) -> None:
+        """Apply a tool change once the set has succeeded (the parameter reads it now)."""
+        for param in params:
+            if param.name == 'tool':
+                problem = self._use_tool(param.value)
+                if problem:
+                    self._no_env(problem)
+                    self.get_logger().error(problem)
+                else:
+                    self.get_logger().info('tool is now %s (any episode in progress ended)'
+                                           % param.value)
 
     def _on_reset(self, request, response):
         ok, message, obs = self.sim.reset(int(request.seed))
@@ -148,11 +179,15 @@ class SimNode(Node):
         response.terminated = bool(reply.terminated)
         response.truncated = bool(reply.truncated)
         response.task_success = bool(reply.task_success)
-        response.loads = loads_to_msgs(reply.loads)
+        response.loads = history_to_msgs(reply.loads)
         w = reply.wrench
         response.ee_wrench = Wrench(force=Vector3(x=w[0], y=w[1], z=w[2]),
                                     torque=Vector3(x=w[3], y=w[4], z=w[5]))
-        self._publish(response)
+        try:
+            self._publish(response)
+        except Exception as exc:  # noqa: B902 - the step happened: its reply must go out
+            response.message = 'the step succeeded, publishing its topics failed: %s' \
+                % self.guard.report('publish', exc)
         return response
 
     def _publish(self, response) -> None:
@@ -160,18 +195,19 @@ class SimNode(Node):
         ws = WrenchStamped(wrench=response.ee_wrench)
         ws.header.stamp, ws.header.frame_id = stamp, 'flange'
         self.wrench_pub.publish(ws)
+        env = self.sim.env
         js = JointState(name=list(JOINTS),
-                        position=[float(q) for q in self.env.robot.joint_positions()])
+                        position=[float(q) for q in env.robot.joint_positions()])
         js.header.stamp = stamp
         self.joint_pub.publish(js)
         if self.task == 'object_moving':
             state = PoseStamped()
             state.header.frame_id = 'world'
-            x, y = self.env.object_xy()
-            state.pose.position = Point(x=float(x), y=float(y), z=float(self.env.plate_z))
+            x, y = env.object_xy()
+            state.pose.position = Point(x=float(x), y=float(y), z=float(env.plate_z))
             state.pose.orientation.w = 1.0
         else:
-            handle, door = self.env.angles()
+            handle, door = env.angles()
             state = JointState(name=['door_hinge', 'door_handle'],
                                position=[float(door), float(handle)])
         state.header.stamp = stamp
@@ -182,8 +218,10 @@ class SimNode(Node):
 
     def destroy_node(self):
         """Close the simulator, then destroy the node."""
-        if self.env is not None:
-            self.env.close()
+        old = self.sim.use(None, 'the node is shutting down')
+        if old is not None:
+            old.close()
+        self.env = None
         return super().destroy_node()
 
 

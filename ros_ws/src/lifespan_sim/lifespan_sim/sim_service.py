@@ -3,15 +3,21 @@ The ``reset`` / ``step`` logic of sim_node, without ROS.
 
 Wraps a task environment and turns every misuse into ``success=False`` and a reason: a
 wrong action length, NaN/Inf, a step before the first reset or after the episode ended,
-an environment error. The node only converts messages.
+an environment error (including ``pybullet.error``; the episode then ends and the next
+``reset`` starts afresh). The node only converts messages.
 """
 
 from dataclasses import dataclass, field
 import math
+import threading
 from typing import List
 
-from lifespan_sim.contacts import ContactSample
+from lifespan_tools.history import LoadHistory
 import numpy as np
+import pybullet
+
+#: What an environment may raise on a bad request or a failed simulation.
+ENV_ERRORS = (ValueError, RuntimeError, FloatingPointError, pybullet.error)
 
 
 @dataclass
@@ -25,7 +31,7 @@ class StepReply:
     terminated: bool = False
     truncated: bool = False
     task_success: bool = False
-    loads: List[ContactSample] = field(default_factory=list)
+    loads: LoadHistory = field(default_factory=LoadHistory.empty)
     wrench: List[float] = field(default_factory=lambda: [0.0] * 6)
 
 
@@ -43,12 +49,16 @@ class SimService:
         self._rng = np.random.default_rng(seed)
         self._ready = False
         self._why_none = 'no environment'
+        #: Held by every request and by :meth:`use`: a swap never meets a step halfway.
+        self.lock = threading.RLock()
 
-    def use(self, env, why_none: str = '') -> None:
+    def use(self, env, why_none: str = ''):
         """Switch to another environment (or None, saying why); an episode ends."""
-        self.env = env
-        self._why_none = why_none or 'no environment'
-        self._ready = False
+        with self.lock:
+            old, self.env = self.env, env
+            self._why_none = why_none or 'no environment'
+            self._ready = False
+        return old
 
     @property
     def action_size(self) -> int:
@@ -57,20 +67,29 @@ class SimService:
 
     def reset(self, seed: int):
         """Start an episode: ``(success, message, observation)``."""
+        with self.lock:
+            return self._reset(seed)
+
+    def _reset(self, seed: int):
         if self.env is None:
             return False, self._why_none, []
         try:
             if seed < 0:
                 seed = int(self._rng.integers(0, 2 ** 31 - 1))
             obs, _ = self.env.reset(seed=int(seed))
-        except (ValueError, RuntimeError) as exc:
+            observation = _finite(obs, 'observation')
+        except ENV_ERRORS as exc:
             self._ready = False
-            return False, 'reset failed: %s' % exc, []
+            return False, 'reset failed: %s: %s' % (type(exc).__name__, exc), []
         self._ready = True
-        return True, '', [float(v) for v in obs]
+        return True, '', observation
 
     def step(self, action) -> StepReply:
         """Apply one action; misuse gives ``success=False`` and a reason."""
+        with self.lock:
+            return self._step(action)
+
+    def _step(self, action) -> StepReply:
         if not self._ready:
             return StepReply(False, 'no episode in progress: call reset first')
         a = list(action)
@@ -81,13 +100,24 @@ class SimService:
             return StepReply(False, 'action contains NaN or Inf')
         try:
             obs, reward, terminated, truncated, info = self.env.step(np.asarray(a, float))
-        except (ValueError, RuntimeError) as exc:
-            return StepReply(False, 'step failed: %s' % exc)
+            observation = _finite(obs, 'observation')
+            reward = _finite([reward], 'task reward')[0]
+            loads = info.get('loads') or LoadHistory.empty()
+            wrench = _finite(info.get('ee_wrench', np.zeros(6)), 'flange wrench')
+        except ENV_ERRORS as exc:
+            # The simulation is in an unknown state: the episode ends here.
+            self._ready = False
+            return StepReply(False, 'step failed, the episode ended (call reset): %s: %s'
+                             % (type(exc).__name__, exc))
         if terminated or truncated:
             self._ready = False
-        loads = [ContactSample(float(s['time']), s['points'], s['forces'])
-                 for s in info.get('loads', [])]
-        wrench = [float(v) for v in np.nan_to_num(info.get('ee_wrench', np.zeros(6)))]
-        return StepReply(True, '', [float(v) for v in obs], float(reward), bool(terminated),
-                         bool(truncated), bool(info.get('task_success', False)), loads,
-                         wrench)
+        return StepReply(True, '', observation, reward, bool(terminated), bool(truncated),
+                         bool(info.get('task_success', False)), loads, wrench)
+
+
+def _finite(values, what: str) -> List[float]:
+    """Return ``values`` as floats; FloatingPointError if any is NaN or Inf."""
+    out = [float(v) for v in np.asarray(values, dtype=float).reshape(-1)]
+    if not all(math.isfinite(v) for v in out):
+        raise FloatingPointError('the simulation produced a non-finite %s' % what)
+    return out

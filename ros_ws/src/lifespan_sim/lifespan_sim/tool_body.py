@@ -2,8 +2,8 @@
 The tool as simulated bodies, built from the same tool YAML the FEA reads.
 
 Every convex region becomes a convex mesh (its polygon extruded by its thickness, centred
-on the plate's mid-plane) in the tool frame of DESIGN.md: origin at the centre of the
-mount, the plate in x-y, z normal to it. The meshes are written as OBJ files and added to
+on the plate's mid-plane) in the tool frame (docs/architecture.md): origin at the centre of
+the mount, the plate in x-y, z normal to it. The meshes are written as OBJ files and added to
 the robot URDF as one link fixed to the flange, so that robot and tool are one multibody
 and the flange joint's force/torque sensor measures the tool's wrench.
 """
@@ -11,7 +11,7 @@ and the flange joint's force/torque sensor measures the tool's wrench.
 import pathlib
 from typing import List
 
-from lifespan_fea.tool import Tool
+from lifespan_tools.tool import Tool
 import numpy as np
 
 

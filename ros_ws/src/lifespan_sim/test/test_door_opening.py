@@ -33,7 +33,8 @@ def test_the_latch_holds_the_door_until_the_handle_is_pressed(env):
         obs, reward, _, _, info = env.step([0.0, -0.2, 0.0])     # pull without pressing
     assert obs[4] < 0.01 and obs[3] < env.config.unlatch_rad and reward < 0.02
     # The latch, not the door's spring (about 0.03 N m here), takes the 2.4 cm pull.
-    pull = np.mean([s['forces'][:, 1].sum() for s in info['loads']])   # lever on tool, +y
+    loads = info['loads']
+    pull = loads.force[:, 1].sum() / loads.n_samples      # mean per substep, lever on tool, +y
     assert pull > 50.0
 
 
@@ -80,38 +81,3 @@ def test_bad_configs_are_refused():
         DoorOpeningConfig(max_rot_rad=-1.0)
     with pytest.raises(ValueError):
         DoorRandomization(tool_friction=(0.4, 0.2))
-
-
-def test_scripted_strategies_succeed_and_differ_in_rul(fea_cache):
-    """Every strategy opens the door with each tool of the task; lives differ >= 2x."""
-    from lifespan_fea.rul import ToolModel
-    from lifespan_sim.scripted import compare_door_strategies
-    ratios = {}
-    for tool_id in ('tool1', 'tool2', 'tool3'):
-        e = DoorOpeningEnv(DoorOpeningConfig(tool=tool_id))
-        try:
-            result = compare_door_strategies(e, ToolModel.from_id(tool_id, cache_dir=fea_cache))
-        finally:
-            e.close()
-        assert all(success for success, _, _ in result.values()), (tool_id, result)
-        ruls = [rul for _, _, rul in result.values()]
-        assert all(np.isfinite(ruls)) and min(ruls) > 0, (tool_id, result)
-        ratios[tool_id] = max(ruls) / min(ruls)
-    assert max(ratios.values()) >= 2.0, ratios
-
-
-def test_window_average_is_the_mean_stress_over_each_window(env, fea_cache):
-    """The FEA is linear: a window's merged sample gives the mean of its substeps' stress."""
-    from lifespan_fea.rul import ToolModel
-    from lifespan_sim.base import samples_to_history, window_average
-    run_actions(env, PRESS_PULL[:2], seed=0)
-    model = ToolModel.from_id('tool1', cache_dir=fea_cache)
-    raw = model.stress_history(env.load_history())                  # (3, T, E)
-    per_window = int(round(env.config.physics_hz / 30.0))           # 1/30 s = 8 substeps
-    windowed = model.stress_history(env.load_history(window_s=1.0 / 30.0))
-    assert windowed.shape[1] == raw.shape[1] // per_window
-    ref = raw.reshape(3, -1, per_window, raw.shape[2]).mean(axis=2)
-    assert np.allclose(windowed, ref, rtol=1e-9, atol=1e-9 * np.abs(raw).max())
-    # Zero or negative windows leave the history as it is.
-    same = samples_to_history(window_average(env.history, 0.0))
-    assert np.array_equal(same.force, env.load_history().force)

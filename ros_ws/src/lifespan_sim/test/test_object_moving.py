@@ -2,9 +2,9 @@
 
 import math
 
-from lifespan_fea.tool import load_tool
 from lifespan_sim.object_moving import FIXED, ObjectMovingConfig, ObjectMovingEnv
 from lifespan_sim.ur5e import forward_kinematics, JOINTS, urdf
+from lifespan_tools.tool import load_tool
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
@@ -68,10 +68,12 @@ def test_straight_push_against_sliding_friction(env):
         if terminated:
             break
         if step >= 2:      # past the first contact, steady sliding
-            for s in info['loads']:
-                if len(s['points']):
-                    forces.append(s['forces'].sum(axis=0))
-                    points.append(s['points'])
+            loads = info['loads']
+            for i in range(loads.n_samples):
+                p, f = loads.loads_of(i)
+                if len(p):
+                    forces.append(f.sum(axis=0))
+                    points.append(p)
     mean = np.mean(forces, axis=0)
     mu_m_g = FIXED.floor_friction[0] * FIXED.object_mass_kg[0] * 9.81
     # In the tool frame the push is along -y (the object pushes back on the front face).
@@ -81,24 +83,6 @@ def test_straight_push_against_sliding_friction(env):
     front = load_tool('tool1').solid.bounds[3]
     assert np.all(np.abs(pts[:, 1] - front) < 0.003)
     assert np.all(np.abs(pts[:, 2]) <= 0.5 * 0.006 + 1e-3)
-
-
-def test_scripted_strategies_succeed_and_differ_in_rul(fea_cache):
-    """Each tool solves the task with every front-face strategy; lives differ >= 2x."""
-    from lifespan_fea.rul import ToolModel
-    from lifespan_sim.scripted import compare_offsets
-    ratios = {}
-    for tool_id in ('tool1', 'tool2', 'tool3', 'tool4'):
-        e = ObjectMovingEnv(ObjectMovingConfig(tool=tool_id))
-        try:
-            result = compare_offsets(e, ToolModel.from_id(tool_id, cache_dir=fea_cache))
-        finally:
-            e.close()
-        assert all(success for success, _, _ in result.values()), (tool_id, result)
-        ruls = [rul for _, _, rul in result.values()]
-        assert all(np.isfinite(ruls)) and min(ruls) > 0
-        ratios[tool_id] = max(ruls) / min(ruls)
-    assert max(ratios.values()) >= 2.0, ratios
 
 
 def test_newton_ik_reaches_poses_near_the_start(rng):

@@ -1,5 +1,9 @@
 """
-Episode load histories: the input of the FEA, validated, with ``.npz`` and JSON files.
+Episode load histories: the one form of a tool's contact loads, validated, with files.
+
+The simulator records a step's loads as a history, the step reply and the topics carry
+them as ``LoadSample[]`` (:mod:`lifespan_tools.messages` converts), and the FEA evaluates
+them.
 
 In memory a history is flat arrays (one row per contact), which is what the FEA needs:
 
@@ -34,14 +38,22 @@ class HistoryError(ValueError):
     """A load history that cannot be evaluated, with the reason."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LoadHistory:
-    """A validated load history (see the module docstring)."""
+    """A validated load history (see the module docstring); equal if all arrays are."""
 
     time: np.ndarray
     sample: np.ndarray
     point: np.ndarray
     force: np.ndarray
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, LoadHistory):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, k), getattr(other, k))
+                   for k in ('time', 'sample', 'point', 'force'))
+
+    __hash__ = None
 
     @property
     def n_samples(self) -> int:
@@ -49,15 +61,22 @@ class LoadHistory:
         return int(len(self.time))
 
     @classmethod
-    def from_arrays(cls, time: Any, sample: Any, point: Any, force: Any) -> 'LoadHistory':
-        """Validate and build; raises :class:`HistoryError` with the reason."""
+    def from_arrays(cls, time: Any, sample: Any, point: Any, force: Any,
+                    min_samples: int = 2) -> 'LoadHistory':
+        """
+        Validate and build; raises :class:`HistoryError` with the reason.
+
+        :param min_samples: fewest samples accepted. The FEA needs 2 (a stress cycle); a
+            simulator step's part of an episode may have fewer.
+        """
         t = np.asarray(time, dtype=float).reshape(-1)
         s = np.asarray(sample).reshape(-1)
         p = _as_xyz(point, 'point')
         f = _as_xyz(force, 'force')
-        if len(t) < 2:
-            raise HistoryError('the history has %d sample(s); at least 2 are needed for a '
-                               'stress cycle' % len(t))
+        if len(t) < min_samples:
+            raise HistoryError('the history has %d sample(s); at least %d are needed%s'
+                               % (len(t), min_samples,
+                                  ' for a stress cycle' if min_samples == 2 else ''))
         if not np.all(np.isfinite(t)):
             raise HistoryError('time contains NaN or Inf')
         back = np.nonzero(np.diff(t) < 0)[0]
@@ -88,6 +107,53 @@ class LoadHistory:
         return cls.from_arrays(time, np.asarray(sample, dtype=np.int64),
                                np.asarray(point, dtype=float).reshape(-1, _width(point)),
                                np.asarray(force, dtype=float).reshape(-1, _width(force)))
+
+    @classmethod
+    def empty(cls) -> 'LoadHistory':
+        """Return a history with no samples."""
+        return cls(np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
+
+    @classmethod
+    def concat(cls, parts: Sequence['LoadHistory']) -> 'LoadHistory':
+        """Join histories in order (e.g. an episode's steps); time must not go back."""
+        parts = list(parts)
+        if not parts:
+            return cls.empty()
+        offsets = np.cumsum([0] + [p.n_samples for p in parts[:-1]])
+        return cls.from_arrays(
+            np.concatenate([p.time for p in parts]),
+            np.concatenate([p.sample + o for p, o in zip(parts, offsets)]).astype(np.int64),
+            np.vstack([p.point for p in parts]), np.vstack([p.force for p in parts]),
+            min_samples=0)
+
+    def loads_of(self, i: int) -> Tuple[np.ndarray, np.ndarray]:
+        """Return the (points, forces) rows of sample ``i``, each (k, 3)."""
+        rows = self.sample == i
+        return self.point[rows], self.force[rows]
+
+    def window_average(self, window_s: float) -> 'LoadHistory':
+        """
+        Average the loads over consecutive windows of ``window_s`` (box filter).
+
+        Each window becomes one sample that holds every contact of its samples with the
+        forces divided by the number of samples, stamped with the window's last time. The
+        FEA is linear in the loads, so the stress of a window's sample is exactly the mean
+        stress over its samples: the stress history is box-filtered and decimated. Windows
+        are counted from the first sample; ``window_s`` <= 0 returns the history unchanged.
+        """
+        if window_s <= 0.0 or self.n_samples == 0:
+            return self
+        window = np.floor((self.time - self.time[0]) / window_s + 1e-9).astype(np.int64)
+        # Consecutive samples of the same window form one group.
+        starts = np.concatenate([[True], window[1:] != window[:-1]])
+        group = np.cumsum(starts) - 1
+        size = np.bincount(group)
+        last = np.concatenate([np.nonzero(starts)[0][1:], [self.n_samples]]) - 1
+        row_group = group[self.sample]
+        order = np.argsort(row_group, kind='stable')
+        return LoadHistory.from_arrays(
+            self.time[last], row_group[order], self.point[order],
+            self.force[order] / size[row_group[order], None], min_samples=0)
 
     def planar_fraction_dropped(self) -> float:
         """Share of the total force magnitude that lies out of the plate's plane (z)."""

@@ -13,7 +13,7 @@ import math
 import pathlib
 from typing import Any, Dict, List, Sequence, Tuple, Union
 
-from lifespan_fea.yaml_io import load_yaml
+from lifespan_tools.yaml_io import load_yaml
 import shapely
 from shapely.geometry import Polygon
 from shapely.ops import unary_union
@@ -110,8 +110,8 @@ def builtin_tool_ids() -> List[str]:
 
 
 def load_materials(path: pathlib.Path = MATERIALS_FILE) -> Dict[str, Material]:
-    """Load the shipped materials file (name -> Material)."""
-    data = _parse(path.read_text(), str(path))
+    """Load a materials file (name -> Material); the shipped one by default."""
+    data = _parse(_read_text(pathlib.Path(path)), str(path))
     if not isinstance(data, dict):
         raise ToolFileError('%s: expected a mapping of material names' % path)
     return {name: _material(name, spec, str(path)) for name, spec in data.items()}
@@ -134,18 +134,27 @@ def resolve_tool_path(tool: str) -> pathlib.Path:
                         % (tool, builtin_tool_ids()))
 
 
-def load_tool(tool: Union[str, pathlib.Path]) -> Tool:
+def load_tool(tool: Union[str, pathlib.Path],
+              materials_file: pathlib.Path = MATERIALS_FILE) -> Tool:
     """Load and validate a tool from a built-in id or a YAML path."""
     path = resolve_tool_path(str(tool))
+    return parse_tool(_read_text(path), str(path), materials_file)
+
+
+def _read_text(path: pathlib.Path) -> str:
     try:
-        text = path.read_text()
+        return path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise ToolFileError('%s: cannot read: %s' % (path, exc)) from exc
-    return parse_tool(text, str(path))
 
 
-def parse_tool(text: str, source: str = '<string>') -> Tool:
-    """Validate tool YAML text; errors name ``source`` and the problem."""
+def parse_tool(text: str, source: str = '<string>',
+               materials_file: pathlib.Path = MATERIALS_FILE) -> Tool:
+    """
+    Validate tool YAML text; errors name ``source`` and the problem.
+
+    :param materials_file: where a material given by name is looked up.
+    """
     data = _parse(text, source)
     if not isinstance(data, dict):
         raise ToolFileError('%s: a tool file must be a mapping' % source)
@@ -161,7 +170,7 @@ def parse_tool(text: str, source: str = '<string>') -> Tool:
 
     material_spec = data['material']
     if isinstance(material_spec, str):
-        materials = load_materials()
+        materials = load_materials(materials_file)
         if material_spec not in materials:
             raise ToolFileError('%s: unknown material %r (shipped: %s)'
                                 % (source, material_spec, sorted(materials)))
@@ -217,7 +226,7 @@ def parse_tool(text: str, source: str = '<string>') -> Tool:
         raise ToolFileError('%s: the mount clamps the whole tool' % source)
     digest = hashlib.sha256(text.encode())
     if isinstance(material_spec, str):
-        digest.update(MATERIALS_FILE.read_bytes())
+        digest.update(pathlib.Path(materials_file).read_bytes())
     return Tool(name, material, tuple(regions), tuple(cutouts), mount, source,
                 digest.hexdigest(), solid)
 

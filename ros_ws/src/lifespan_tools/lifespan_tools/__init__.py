@@ -1,0 +1,1 @@
+"""The tool library, the load-history type and the helpers every node shares (no rclpy)."""

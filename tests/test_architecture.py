@@ -1,0 +1,91 @@
+"""
+The import rules of docs/architecture.md, checked on the source.
+
+A package imports only what it may, and no core module imports rclpy.
+
+Every import is found by walking the syntax tree, so an import inside a function counts.
+"""
+
+import ast
+import pathlib
+import subprocess
+
+from project_paths import ROOT, SRC
+import pytest
+
+PROJECT = ('lifespan_tools', 'lifespan_fea', 'lifespan_sim', 'lifespan_policy',
+           'lifespan_bringup_py', 'lifespan_interfaces')
+ROS = ('rclpy', 'rcl_interfaces')
+#: package: modules (top-level names) it must not import, from docs/architecture.md
+FORBIDDEN = {
+    'lifespan_tools': {'lifespan_fea', 'lifespan_sim', 'lifespan_policy',
+                       'lifespan_bringup_py', 'scipy', 'pybullet', 'torch', *ROS},
+    'lifespan_fea': {'lifespan_sim', 'lifespan_policy', 'lifespan_bringup_py', 'pybullet',
+                     'torch'},
+    'lifespan_sim': {'lifespan_fea', 'lifespan_policy', 'lifespan_bringup_py', 'torch'},
+    'lifespan_policy': {'lifespan_bringup_py'},
+    'lifespan_bringup_py': set(),
+}
+
+
+def imports_of(path: pathlib.Path):
+    """Yield (line, top-level module) for every import in a file."""
+    tree = ast.parse(path.read_text(), str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield node.lineno, alias.name.split('.')[0]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            yield node.lineno, node.module.split('.')[0]
+
+
+def package_files(package: str):
+    """Return the package's Python files and its tests' (setup.py aside)."""
+    root = SRC / package
+    return sorted(p for p in root.rglob('*.py') if p.name != 'setup.py')
+
+
+@pytest.mark.parametrize('package', sorted(FORBIDDEN))
+def test_packages_import_only_what_they_may(package):
+    bad = []
+    for path in package_files(package):
+        is_adapter = path.name.endswith('_node.py') or package == 'lifespan_bringup_py'
+        for line, module in imports_of(path):
+            if module in FORBIDDEN[package] or (module in ROS and not is_adapter):
+                bad.append('%s:%d imports %s' % (path.relative_to(ROOT), line, module))
+    assert not bad, '\n'.join(bad)
+
+
+def test_the_rules_catch_a_violation(tmp_path):
+    """The checker itself finds an import hidden inside a function."""
+    f = tmp_path / 'core.py'
+    f.write_text('def f():\n    from lifespan_fea.rul import estimate_rul\n    import rclpy\n')
+    assert {m for _, m in imports_of(f)} == {'lifespan_fea', 'rclpy'}
+
+
+def test_messages_are_the_only_interface_import_of_lifespan_tools():
+    users = {p.name for p in package_files('lifespan_tools')
+             if any(m in ('lifespan_interfaces', 'geometry_msgs') for _, m in imports_of(p))}
+    assert users <= {'messages.py', 'test_history.py'}, users
+
+
+def test_no_file_cites_a_design_document_outside_the_repository():
+    files = subprocess.run(['git', 'ls-files'], cwd=ROOT, capture_output=True, text=True,
+                           check=True).stdout.split()
+    citing = [f for f in files if f.endswith(('.py', '.md', '.yaml', '.msg', '.srv', '.txt'))
+              and (ROOT / f).is_file() and 'DESIGN.md' in (ROOT / f).read_text()
+              and f != 'tests/test_architecture.py']
+    assert not citing, citing
+    assert (ROOT / 'docs' / 'architecture.md').is_file()
+
+
+def test_each_package_declares_what_it_imports_from_the_project():
+    """package.xml names every project package that the package's own modules import."""
+    missing = []
+    for package in FORBIDDEN:
+        xml = (SRC / package / 'package.xml').read_text()
+        used = {m for p in (SRC / package / package).rglob('*.py') for _, m in imports_of(p)}
+        for dep in sorted(used & set(PROJECT) - {package}):
+            if '<exec_depend>%s</exec_depend>' % dep not in xml:
+                missing.append('%s uses %s' % (package, dep))
+    assert not missing, missing
