@@ -4,48 +4,28 @@ import math
 import threading
 
 from geometry_msgs.msg import Point, Vector3
+from graph_harness import Spinning
 from lifespan_fea.bench import sliding_history
 from lifespan_fea.fea_node import FeaNode
 from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_interfaces.msg import LoadSample, PointLoad
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
-from lifespan_tools.guard import call
 from lifespan_tools.messages import history_to_msgs
 import numpy as np
 import pytest
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from visualization_msgs.msg import MarkerArray
 
 
-class Graph:
-    """fea_node and a client node spun by one executor in a background thread."""
+class Graph(Spinning):
+    """fea_node and a client, with the two services and the marker topic."""
 
     def __init__(self, context, overrides):
-        self.node = FeaNode(context=context, parameter_overrides=overrides)
-        self.client_node = Node('fea_test_client', context=context)
-        self.markers = []
-        self.client_node.create_subscription(MarkerArray, '/fea_node/damage_markers',
-                                             self.markers.append, 10)
-        self.estimate = self.client_node.create_client(EstimateRul, 'estimate_rul')
-        self.record = self.client_node.create_client(RecordExecution,
-                                                     '/fea_node/record_execution')
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.client_node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-        assert self.estimate.wait_for_service(timeout_sec=10.0)
-
-    def call(self, client, request, timeout=60.0):
-        return call(client, request, timeout)
-
-    def close(self):
-        self.executor.shutdown()
-        self.thread.join(timeout=10.0)
-        self.node.destroy_node()
-        self.client_node.destroy_node()
+        super().__init__(context, FeaNode(context=context, parameter_overrides=overrides))
+        self.node = self.nodes[0]
+        self.markers = self.subscribe(MarkerArray, '/fea_node/damage_markers')
+        self.estimate = self.client(EstimateRul, 'estimate_rul')
+        self.record = self.client(RecordExecution, '/fea_node/record_execution')
 
 
 @pytest.fixture
@@ -147,7 +127,7 @@ def test_thousand_bad_requests_then_a_good_one(graph, reference, tmp_path):
     for i in range(1000):
         request = next(gen) if i % 100 else EstimateRul.Request(tool=str(unreadable),
                                                                 history=history_to_msgs(history))
-        reply = graph.call(graph.estimate, request, timeout=30.0)
+        reply = graph.call(graph.estimate, request, timeout_s=30.0)
         assert not reply.success and reply.message, (i, request.tool)
     reply = graph.call(graph.estimate, EstimateRul.Request(tool='tool1',
                                                            history=history_to_msgs(history)))

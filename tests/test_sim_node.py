@@ -1,17 +1,15 @@
 """sim_node through real reset/step services in an in-process executor."""
 
 import math
-import threading
 
 from geometry_msgs.msg import WrenchStamped
+from graph_harness import Spinning
 from lifespan_interfaces.msg import LoadSamples
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.scripted import DOOR_STRATEGIES
 from lifespan_sim.sim_node import SimNode
-from lifespan_tools.guard import call
+from project_paths import INSTALL
 import pytest
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
@@ -19,27 +17,13 @@ from sensor_msgs.msg import JointState
 @pytest.fixture(params=['object_moving'])
 def graph(request, ros_context):
     task = request.param
-    node = SimNode(context=ros_context,
-                   parameter_overrides=[Parameter('tool', value='tool2'),
-                                        Parameter('task', value=task)])
-    client = Node('sim_test_client', context=ros_context)
-    seen = {'wrench': [], 'loads': [], 'door': []}
-    client.create_subscription(WrenchStamped, '/sim_node/wrench', seen['wrench'].append, 10)
-    client.create_subscription(LoadSamples, '/sim_node/tool_loads', seen['loads'].append, 10)
-    client.create_subscription(JointState, '/sim_node/door_state', seen['door'].append, 10)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    executor.add_node(client)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    reset = client.create_client(ResetEpisode, 'reset')
-    step = client.create_client(StepEpisode, 'step')
-    assert reset.wait_for_service(timeout_sec=10.0)
-    yield call, reset, step, seen
-    executor.shutdown()
-    thread.join(timeout=10.0)
-    node.destroy_node()
-    client.destroy_node()
+    g = Spinning(ros_context, SimNode(context=ros_context, parameter_overrides=[
+        Parameter('tool', value='tool2'), Parameter('task', value=task)]))
+    seen = {'wrench': g.subscribe(WrenchStamped, '/sim_node/wrench'),
+            'loads': g.subscribe(LoadSamples, '/sim_node/tool_loads'),
+            'door': g.subscribe(JointState, '/sim_node/door_state')}
+    yield g.call, g.client(ResetEpisode, 'reset'), g.client(StepEpisode, 'step'), seen
+    g.close()
 
 
 def test_bad_requests_then_an_episode(graph):
@@ -121,5 +105,17 @@ def test_an_unusable_tool_is_answered_and_can_be_replaced(ros_context):
         assert node.set_parameters([Parameter('tool', value='tool2')])[0].successful
         ok, message, obs = node.sim.reset(0)
         assert ok and len(obs) == 5 and node.env.config.tool == 'tool2'
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize('task,period', [('object_moving', 0.25), ('door_opening', 0.5)])
+def test_the_shipped_params_file_keeps_each_task_s_control_period(ros_context, task, period):
+    """config/sim_node.yaml serves both tasks: its control period is the task's own."""
+    params = INSTALL / 'lifespan_sim' / 'share' / 'lifespan_sim' / 'config' / 'sim_node.yaml'
+    node = SimNode(context=ros_context, cli_args=[
+        '--ros-args', '--params-file', str(params), '-p', 'task:=%s' % task])
+    try:
+        assert node.task == task and node.env.config.control_period_s == period
     finally:
         node.destroy_node()

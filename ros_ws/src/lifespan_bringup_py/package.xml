@@ -9,12 +9,19 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lifespan_interfaces</exec_depend>
+  <exec_depend>lifespan_tools</exec_depend>
   <exec_depend>lifespan_fea</exec_depend>
   <exec_depend>lifespan_sim</exec_depend>
   <exec_depend>lifespan_policy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <!-- the integration tests (top-level tests/) and the lint they run -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
+  <test_depend>geometry_msgs</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>visualization_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -22,30 +22,31 @@ WORST_DOOR = {'tool1': 'turn to press (hook)', 'tool2': 'turn to press (hook)',
               'tool3': 'turn to press (hook)'}
 
 
-@pytest.mark.parametrize('tool_id', sorted(WORST_PUSH))
-def test_object_moving_strategies_differ_on_each_tool(tool_id, fea_cache):
-    env = ObjectMovingEnv(ObjectMovingConfig(tool=tool_id))
+def _results(env_cls, config_cls, compare, tool_id, fea_cache):
+    """Run a task's strategies with ``tool_id``: ``{key: rul}``, all of them successful."""
+    env = env_cls(config_cls(tool=tool_id))
     try:
-        result = compare_offsets(env, ToolModel.from_id(tool_id, cache_dir=fea_cache))
+        result = compare(env, ToolModel.from_id(tool_id, cache_dir=fea_cache))
     finally:
         env.close()
     assert all(success for success, _, _ in result.values()), result
-    ruls = np.array([rul for _, _, rul in result.values()])
-    assert np.all(np.isfinite(ruls)) and ruls.min() > 0, result
-    assert ruls.max() / ruls.min() >= 2.0, (tool_id, ruls)
+    ruls = {key: rul for key, (_, _, rul) in result.items()}
+    assert all(np.isfinite(v) and v > 0 for v in ruls.values()), ruls
+    return ruls
+
+
+@pytest.mark.parametrize('tool_id', sorted(WORST_PUSH))
+def test_object_moving_strategies_differ_on_each_tool(tool_id, fea_cache):
+    ruls = list(_results(ObjectMovingEnv, ObjectMovingConfig, compare_offsets, tool_id,
+                         fea_cache).values())
+    assert max(ruls) / min(ruls) >= 2.0, (tool_id, ruls)
     assert OFFSET_FRACTIONS[int(np.argmin(ruls))] == WORST_PUSH[tool_id], (tool_id, ruls)
 
 
 @pytest.mark.parametrize('tool_id', sorted(WORST_DOOR))
 def test_door_strategies_differ_on_each_tool(tool_id, fea_cache):
-    env = DoorOpeningEnv(DoorOpeningConfig(tool=tool_id))
-    try:
-        result = compare_door_strategies(env, ToolModel.from_id(tool_id, cache_dir=fea_cache))
-    finally:
-        env.close()
-    assert all(success for success, _, _ in result.values()), result
-    ruls = {name: rul for name, (_, _, rul) in result.items()}
-    assert all(np.isfinite(v) and v > 0 for v in ruls.values()), ruls
+    ruls = _results(DoorOpeningEnv, DoorOpeningConfig, compare_door_strategies, tool_id,
+                    fea_cache)
     assert max(ruls.values()) / min(ruls.values()) >= 2.0, (tool_id, ruls)
     assert min(ruls, key=ruls.get) == WORST_DOOR[tool_id], (tool_id, ruls)
 

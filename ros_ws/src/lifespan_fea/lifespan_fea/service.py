@@ -164,9 +164,9 @@ class RulService:
         materials = self.config.materials_path()
         try:
             materials_data = materials.read_bytes()
-        except OSError as exc:
-            raise ToolFileError('%s: cannot read the materials file: %s'
-                                % (materials, exc)) from exc
+        except OSError:
+            # Only a tool that names its material needs the file; parse_tool says so.
+            materials_data = b'\0unreadable'
         key = hashlib.sha256(data + materials_data).hexdigest()
         with self._lock:
             model = self._models.get(key)

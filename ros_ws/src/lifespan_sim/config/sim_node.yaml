@@ -5,7 +5,7 @@ sim_node:
     tool: tool1               # built-in id or tool YAML path (settable at run time)
     seed: 0                   # the node's random stream (reset with seed < 0 continues it)
     gui: false
-    control_period_s: 0.25    # door_opening: 0.5 (its default when not given)
+    control_period_s: 0.0     # 0 = the task's own: object_moving 0.25 s, door_opening 0.5 s
     physics_hz: 240.0
     tool_friction_min: 0.2
     tool_friction_max: 0.4

@@ -86,3 +86,31 @@ def test_randomization_is_seeded_and_in_range(env_id, cls, n_act, n_obs):
     for name in seen[0]:
         assert len({p[name] for p in seen}) == 5, name
     assert again == seen[3]
+
+
+@pytest.mark.parametrize('bad', [(0.0, 0.4), (-0.1, 0.4), (0.4, 0.2), (0.2, math.inf),
+                                 (math.nan, 0.3), ('a', 'b'), 0.3])
+def test_randomization_ranges_must_be_positive(bad):
+    """A zero or negative mass or friction (or a malformed range) is refused."""
+    from lifespan_sim.door_opening import DoorRandomization
+    from lifespan_sim.object_moving import Randomization
+    for field in ('tool_friction', 'floor_friction', 'object_mass_kg'):
+        with pytest.raises(ValueError, match=field):
+            Randomization(**{field: bad})
+    for field in ('tool_friction', 'spring_scale'):
+        with pytest.raises(ValueError, match=field):
+            DoorRandomization(**{field: bad})
+
+
+def test_building_an_env_keeps_standard_output_clean():
+    """Keep stdout clean: pybullet prints argv[0]= at connect, nothing of it may show."""
+    import subprocess
+    import sys
+    code = ('from lifespan_sim.object_moving import ObjectMovingEnv\n'
+            'from lifespan_sim.door_opening import DoorOpeningEnv\n'
+            'for cls in (ObjectMovingEnv, DoorOpeningEnv):\n'
+            '    e = cls(); e.reset(seed=0); e.close()\n'
+            "print('clean')\n")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert out.stdout == 'clean\n', out.stdout
