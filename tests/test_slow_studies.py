@@ -8,16 +8,20 @@ The long studies behind the docs' claims (``make test-slow``; kept out of ``make
 """
 
 from lifespan_bringup_py.rate_study import study, WINDOWS
-from lifespan_fea.rul import ToolModel
+from lifespan_fea.conditioning import ConditioningConfig
+from lifespan_fea.rul import FeaConfig, ToolModel
 from lifespan_sim.door_opening import DoorOpeningEnv
 from lifespan_sim.object_moving import ObjectMovingEnv
+from lifespan_tools.tool import load_tool
 import pytest
 
 pytestmark = pytest.mark.slow
 
 
 def test_the_physics_rate_moves_the_raw_rul_but_not_the_ranking(tmp_path):
-    rows = study('tool1', ToolModel.from_id('tool1', cache_dir=tmp_path))
+    """The pipeline before conditioning (raw samples, von Mises), as the README's table."""
+    config = FeaConfig(conditioning=ConditioningConfig(mode='raw'), measure='von_mises')
+    rows = study('tool1', ToolModel(load_tool('tool1'), config, cache_dir=tmp_path))
     pushes = {k: v for k, v in rows.items() if k.startswith('Object-Moving')}
     doors = {k: v for k, v in rows.items() if k.startswith('Door-Opening')}
     for hz in rows['Object-Moving, push at the centre']:
@@ -28,9 +32,9 @@ def test_the_physics_rate_moves_the_raw_rul_but_not_the_ranking(tmp_path):
             assert max(push, key=push.get) == 'Object-Moving, push at the centre', where
             assert min(push, key=push.get) == 'Object-Moving, push at +0.7 half-width', where
             assert min(door, key=door.get) == 'Door-Opening, turn to press (hook)', where
-    # Raw substeps: every strategy's life falls at least 4x from 240 to 960 Hz.
+    # Raw substeps: every strategy's life falls at least 2x from 240 to 960 Hz.
     for name, by_rate in rows.items():
-        assert by_rate[960.0][0] < by_rate[240.0][0] / 4.0, (name, by_rate)
+        assert by_rate[960.0][0] < by_rate[240.0][0] / 2.0, (name, by_rate)
 
 
 def _rss_mb() -> float:

@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 
 #: The worst front-face contact per tool, as a fraction of the half-width (sim README).
-WORST_PUSH = {'tool1': 0.7, 'tool2': -0.7, 'tool3': 0.7, 'tool4': -0.7}
-#: The worst door strategy per tool (sim README: the hook, on every tool of the task).
-WORST_DOOR = {'tool1': 'turn to press (hook)', 'tool2': 'turn to press (hook)',
+WORST_PUSH = {'tool1': 0.7, 'tool2': -0.7, 'tool3': -0.7, 'tool4': -0.7}
+#: The worst door strategy per tool (sim README: the hook on Tool1 and Tool3; on Tool2,
+#: whose frame takes the hook's wedge well, turning while pulling).
+WORST_DOOR = {'tool1': 'turn to press (hook)', 'tool2': 'press, then turn while pulling',
               'tool3': 'turn to press (hook)'}
 
 
@@ -57,9 +58,10 @@ def test_window_average_is_the_mean_stress_over_each_window(fea_cache):
     try:
         run_actions(env, DOOR_STRATEGIES['press, pull and lift'][:2], seed=0)
         model = ToolModel.from_id('tool1', cache_dir=fea_cache)
-        raw = model.stress_history(env.load_history())                  # (3, T, E)
+        raw = model.stress_history(env.load_history(), conditioned=False)     # (3, T, E)
         per_window = int(round(env.config.physics_hz / 30.0))           # 1/30 s = 8 substeps
-        windowed = model.stress_history(env.load_history(window_s=1.0 / 30.0))
+        windowed = model.stress_history(env.load_history(window_s=1.0 / 30.0),
+                                        conditioned=False)
         assert windowed.shape[1] == raw.shape[1] // per_window
         ref = raw.reshape(3, -1, per_window, raw.shape[2]).mean(axis=2)
         assert np.allclose(windowed, ref, rtol=1e-9, atol=1e-9 * np.abs(raw).max())

@@ -16,7 +16,6 @@ import time
 from typing import Callable, List
 
 from lifespan_fea.damage import cycle_damage
-from lifespan_fea.fea import von_mises
 from lifespan_fea.mesh import MeshConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
 from lifespan_tools.history import LoadHistory
@@ -46,6 +45,14 @@ def _rainflow_damage(vm: np.ndarray, material) -> np.ndarray:
     return out
 
 
+def _conditioned_measure(model: ToolModel, history: LoadHistory, s: np.ndarray) -> np.ndarray:
+    """Apply the pipeline's conditioning (to the stresses) and measure: (T', E)."""
+    c, _ = model.conditioning(history)
+    if c is not None:
+        s = np.einsum('jt,kte->kje', c, s)
+    return model.measure_of(s)
+
+
 def _rul(damage: np.ndarray) -> float:
     d = float(damage.max())
     return 1.0 / d - 1.0 if d > 0 else math.inf
@@ -65,7 +72,8 @@ def naive(model: ToolModel, history: LoadHistory, n_solve: int) -> float:
         else:
             u[fea.free] = fea.solve(f, check=False)[fea.free]
         stresses[:, t] = fea.stresses(u)
-    return _rul(_rainflow_damage(von_mises(*stresses), model.tool.material))
+    series = _conditioned_measure(model, history, stresses)
+    return _rul(_rainflow_damage(series, model.tool.material))
 
 
 def library(model: ToolModel, history: LoadHistory) -> float:
@@ -79,7 +87,8 @@ def library(model: ToolModel, history: LoadHistory) -> float:
     u = np.zeros_like(f)
     u[fea.free] = lu.solve(f[fea.free])
     s = (fea.S @ u).reshape(3, model.mesh.n_elements, -1).transpose(0, 2, 1)
-    return _rul(_rainflow_damage(von_mises(*s), model.tool.material))
+    series = _conditioned_measure(model, history, s)
+    return _rul(_rainflow_damage(series, model.tool.material))
 
 
 def _time(fn: Callable[[], float], repeat: int) -> tuple:

@@ -45,8 +45,12 @@ def cmd_show(args) -> int:
     mesh = mesh_tool(tool, MeshConfig.of_size(args.mesh_size))
     out = pathlib.Path(args.output or '%s_mesh.png' % tool.name)
     plots.plot_mesh(tool, mesh, out)
+    from lifespan_fea.modal import natural_frequencies
+    f = natural_frequencies(mesh, tool.material, 3)
     print('%s: %d elements, %d nodes, %d clamped -> %s'
           % (tool.name, mesh.n_elements, len(mesh.nodes), int(mesh.clamped.sum()), out))
+    print('in-plane natural frequencies (mount clamped): f1 %.1f Hz, f2 %.1f Hz, f3 %.1f Hz;'
+          ' low-pass cutoff at most f1/4 = %.1f Hz' % (f[0], f[1], f[2], f[0] / 4))
     return 0
 
 
@@ -62,6 +66,9 @@ def cmd_estimate(args) -> int:
         'samples': history.n_samples, 'contacts': int(len(history.sample)),
         'rul': result.rul if math.isfinite(result.rul) else None,
         'max_damage': result.max_damage,
+        'conditioning': '%s, cutoff %.3g Hz' % (model.config.conditioning.mode,
+                                                model.cutoff_hz),
+        'stress_measure': model.config.measure,
         'weakest_point_m': list(result.weakest_point),
         'out_of_plane_force_fraction': result.out_of_plane_fraction,
         'pictures': [str(p) for p in pictures],

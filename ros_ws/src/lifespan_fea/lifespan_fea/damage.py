@@ -31,11 +31,17 @@ class DamageConfig:
     :param goodman: apply the Goodman mean-stress correction,
         r_eq = r / (1 - sigma_mean / sigma_u), with the material's ultimate strength.
     :param endurance_limit_pa: cycles with a stress range at or below this do no damage.
-        ``None`` uses the material's value (0 in the shipped file: no limit).
+        ``None`` uses the material's value (0 in the shipped file: no limit). ASA has no
+        endurance limit, and an infinite RUL would break ARN's percentiles.
+    :param hysteresis_gate: excursions smaller than this fraction of an element's stress
+        range are not counted (a guard against numerical ripple; their damage share is at
+        most (gate)^b per cycle, 2.6e-14 at 2% and b = 8). It cannot stand in for the load
+        conditioning: contact chatter reaches 100% of the mean load.
     """
 
     goodman: bool = False
     endurance_limit_pa: Optional[float] = None
+    hysteresis_gate: float = 0.02
 
     def __post_init__(self):
         if not isinstance(self.goodman, bool):
@@ -44,6 +50,9 @@ class DamageConfig:
                 isinstance(self.endurance_limit_pa, (int, float))
                 and 0 <= self.endurance_limit_pa < math.inf):
             raise ValueError('endurance_limit_pa must be None or a finite number >= 0')
+        if isinstance(self.hysteresis_gate, bool) or not isinstance(
+                self.hysteresis_gate, (int, float)) or not 0.0 <= self.hysteresis_gate <= 0.2:
+            raise ValueError('hysteresis_gate must lie in [0, 0.2] (a fraction of the range)')
 
 
 def cycles_to_failure(stress_range_pa: np.ndarray, material: Material) -> np.ndarray:
@@ -72,7 +81,9 @@ def cycle_damage(ranges: np.ndarray, means: np.ndarray, counts: np.ndarray,
 def element_damage(series: np.ndarray, material: Material,
                    config: DamageConfig = DamageConfig()) -> float:
     """Miner damage of one element's stress series (rainflow, then Basquin and Miner)."""
-    return cycle_damage(*cycle_arrays(series), material, config)
+    series = np.asarray(series, dtype=float)
+    gate = config.hysteresis_gate * float(series.max() - series.min()) if len(series) else 0.0
+    return cycle_damage(*cycle_arrays(series, gate), material, config)
 
 
 def rul_from_damage(damage: np.ndarray) -> np.ndarray:

@@ -36,6 +36,11 @@ _DESCRIPTIONS = {
     'ledger_path': "damage ledger file for ~/record_execution ('' = disabled)",
     'precompute_builtin': 'prepare every built-in tool at start-up',
     'max_cached_tools': 'prepared tool models kept in memory',
+    'conditioning': "'lowpass' (Gaussian low-pass, fixed grid, zero ends) or 'raw'",
+    'cutoff_hz': 'low-pass -3 dB frequency (Hz); at most f1/4 of the tool is used',
+    'resample_hz': 'rate of the conditioned load grid (Hz, >= 8 x cutoff_hz)',
+    'stress_measure': "'signed' (surface tangential / critical plane) or 'von_mises'",
+    'hysteresis_gate': 'rainflow ignores excursions below this fraction of the range',
     'materials_file': 'materials file that tool files name their material from '
                       "('' = the shipped one)",
 }

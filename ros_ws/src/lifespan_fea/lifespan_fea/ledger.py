@@ -44,7 +44,7 @@ class LedgerState:
     :param max_accumulated_damage: largest accumulated damage of any element.
     :param executions_left: predicted executions left (inf if nothing was damaged).
     :param weakest_element: index of the weakest element (-1 if none).
-    :param weakest_point: its centroid (x, y), tool frame, m.
+    :param weakest_point: its stress point (x, y), tool frame, m.
     :param broken: True once some element's accumulated damage reaches 1.
     """
 
@@ -79,9 +79,12 @@ class DamageLedger:
             raise LedgerError('the tool mesh has no elements')
 
     def _identity(self) -> dict:
+        cfg = self.model.config
         return {'tool': self.model.tool.name, 'tool_hash': self.model.tool.content_hash,
-                'mesh': self.model.config.mesh.key(),
-                'n_elements': self.model.mesh.n_elements}
+                'mesh': cfg.mesh.key(), 'n_elements': self.model.mesh.n_elements,
+                'measure': cfg.measure,
+                'conditioning': '%s/%g/%g' % (cfg.conditioning.mode, self.model.cutoff_hz,
+                                              cfg.conditioning.resample_hz)}
 
     def _load(self) -> None:
         try:
@@ -146,7 +149,7 @@ class DamageLedger:
                             math.inf)
         left = np.maximum(left, 0.0)
         weakest = int(np.argmin(left)) if np.any(mean > 0) else -1
-        point = tuple(float(v) for v in self.model.mesh.centroids[weakest]) \
+        point = tuple(float(v) for v in self.model.stress_points[weakest]) \
             if weakest >= 0 else (0.0, 0.0)
         return LedgerState(
             executions=executions, episode_rul=float(episode_rul),

@@ -106,6 +106,22 @@ class Mesh:
         return lam
 
     @property
+    def outline_tangent(self) -> np.ndarray:
+        """Return (E, 2) unit tangents of the elements' outline edges (NaN for none)."""
+        out = np.full((self.n_elements, 2), np.nan)
+        if not self.stress_at_outline or len(self.boundary_edges) == 0:
+            return out
+        on_outline = np.isin(self.elements[:, 3:], self.boundary_edges[:, 2])
+        has = on_outline.any(axis=1)
+        first = np.argmax(on_outline, axis=1)[has]
+        rows = np.nonzero(has)[0]
+        corners = self.elements[rows, :3]
+        d = self.nodes[corners[np.arange(len(rows)), (first + 1) % 3]] \
+            - self.nodes[corners[np.arange(len(rows)), first]]
+        out[rows] = d / np.linalg.norm(d, axis=1)[:, None]
+        return out
+
+    @property
     def stress_points(self) -> np.ndarray:
         """Return the (E, 2) positions of the elements' stress points."""
         return np.einsum('ek,ekj->ej', self.stress_lam, self.nodes[self.elements[:, :3]])

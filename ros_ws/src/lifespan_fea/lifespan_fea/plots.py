@@ -87,7 +87,7 @@ def plot_stress(tool: Tool, mesh: Mesh, vm: np.ndarray, path: pathlib.Path,
     fig, ax = plt.subplots(figsize=(6, 6))
     _field(ax, mesh, vm / 1e6, mcolors.Normalize(0, max(float(vm.max()) / 1e6, 1e-9)), 'jet',
            'von Mises stress (MPa)', fig)
-    weakest = mesh.centroids[int(np.argmax(vm))]
+    weakest = mesh.stress_points[int(np.argmax(vm))]
     return _finish(ax, fig, tool, title or '%s: von Mises stress' % tool.name, path,
                    weakest, loads)
 
@@ -98,7 +98,7 @@ def plot_damage(tool: Tool, mesh: Mesh, damage: np.ndarray, path: pathlib.Path,
     fig, ax = plt.subplots(figsize=(6, 6))
     top = max(float(damage.max()), 1e-300)
     _field(ax, mesh, damage, mcolors.Normalize(0, top), 'inferno_r', 'Miner damage D', fig)
-    weakest = mesh.centroids[int(np.argmax(damage))] if damage.max() > 0 else None
+    weakest = mesh.stress_points[int(np.argmax(damage))] if damage.max() > 0 else None
     return _finish(ax, fig, tool, title or '%s: damage per execution' % tool.name, path,
                    weakest, loads)
 
@@ -113,7 +113,7 @@ def plot_rul(tool: Tool, mesh: Mesh, damage: np.ndarray, path: pathlib.Path,
     lo = float(rul.min())
     _field(ax, mesh, rul, mcolors.LogNorm(lo, max(min(cap, lo * 1e6), lo * 10)), 'RdYlGn',
            'element RUL (executions, log scale)', fig)
-    weakest = mesh.centroids[int(np.argmin(rul))] if damage.max() > 0 else None
+    weakest = mesh.stress_points[int(np.argmin(rul))] if damage.max() > 0 else None
     return _finish(ax, fig, tool, title or '%s: RUL %.3g executions' % (tool.name, lo), path,
                    weakest, loads)
 
@@ -132,7 +132,8 @@ def episode_figures(model, history, damage: np.ndarray, prefix: pathlib.Path,
     :param prefix: path prefix; ``_stress.png``, ``_damage.png``, ``_rul.png`` are added.
     :param label: words for the titles, e.g. ``'tool1, front push'``.
     """
-    vm = model.von_mises_history(history)
+    s = model.stress_history(history, conditioned=False)        # one row per raw sample
+    vm = np.sqrt(np.maximum(s[0] ** 2 - s[0] * s[1] + s[1] ** 2 + 3.0 * s[2] ** 2, 0.0))
     peak = int(np.argmax(vm.max(axis=1)))
     sel = history.sample == peak
     at_peak = (history.point[sel, :2], history.force[sel, :2])

@@ -38,9 +38,46 @@ def reversals(series: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     return out_idx, out_val
 
 
-def extract_cycles(series: np.ndarray) -> List[Tuple[float, float, float, int, int]]:
-    """Cycles as (range, mean, count, start index, end index), count 1.0 or 0.5."""
-    idx, val = reversals(series)
+def hysteresis(idx: np.ndarray, val: np.ndarray, gate: float) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Drop the reversals of excursions smaller than ``gate`` (hysteresis filtering).
+
+    A turn is confirmed only once the series has come back from its extreme by at least
+    ``gate``; the first and last points are kept. No range grows and the total variation
+    does not grow, so the damage bounds stay valid; ``gate`` <= 0 keeps every reversal.
+    """
+    if gate <= 0.0 or len(val) < 3:
+        return idx, val
+    keep = [0]
+    ext, up = 0, None
+    for k in range(1, len(val)):
+        x = val[k]
+        if up is None:
+            if abs(x - val[0]) >= gate:
+                up, ext = bool(x > val[0]), k
+            continue
+        if (x > val[ext]) if up else (x < val[ext]):
+            ext = k
+        elif abs(x - val[ext]) >= gate:
+            keep.append(ext)
+            up, ext = not up, k
+    if up is not None and ext != keep[-1]:
+        keep.append(ext)
+    if keep[-1] != len(val) - 1:
+        keep.append(len(val) - 1)
+    keep = np.asarray(keep)
+    return idx[keep], val[keep]
+
+
+def extract_cycles(series: np.ndarray, gate: float = 0.0,
+                   ) -> List[Tuple[float, float, float, int, int]]:
+    """
+    Cycles as (range, mean, count, start index, end index), count 1.0 or 0.5.
+
+    :param gate: hysteresis gate in the series' units (0: every reversal, as the
+        ``rainflow`` package counts).
+    """
+    idx, val = hysteresis(*reversals(series), gate)
     out = []
     stack_i: List[int] = []
     stack_x: List[float] = []
@@ -65,9 +102,10 @@ def extract_cycles(series: np.ndarray) -> List[Tuple[float, float, float, int, i
     return out
 
 
-def cycle_arrays(series: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def cycle_arrays(series: np.ndarray, gate: float = 0.0,
+                 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(ranges, means, counts) of the rainflow cycles, as arrays."""
-    cycles = extract_cycles(series)
+    cycles = extract_cycles(series, gate)
     if not cycles:
         return np.zeros(0), np.zeros(0), np.zeros(0)
     arr = np.asarray(cycles, dtype=float)

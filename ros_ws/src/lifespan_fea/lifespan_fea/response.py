@@ -18,41 +18,44 @@ import zipfile
 import zlib
 
 from lifespan_fea.fea import PlaneStressModel
+from lifespan_fea.measure import VON_MISES_METRIC
 from lifespan_fea.mesh import Mesh
 from lifespan_tools.atomic import atomic_write
 import numpy as np
 
 #: Bump when the FEA or the cache layout changes, so old caches are not reused.
-CACHE_VERSION = 'response-v2'
+CACHE_VERSION = 'response-v3'
 _BATCH = 256
 
 
-def node_von_mises_gain(rx: np.ndarray, ry: np.ndarray, n_elem: int) -> np.ndarray:
+def node_gain(rx: np.ndarray, ry: np.ndarray, metric: np.ndarray) -> np.ndarray:
     """
-    Largest von Mises stress per unit force at a node, over all force directions.
+    Largest stress measure per unit force at a node, over all force directions.
 
     For rows rx, ry (k, 3E) of unit x and y forces, element e sees sigma = rx_e fx + ry_e fy
-    and vm^2 = sigma^T M sigma; the gain is sqrt(lambda_max) of the 2x2 matrix
-    [rx ry]^T M [rx ry], in closed form.
+    and a measure with |measure|^2 <= sigma^T M_e sigma (``metric`` (E, 3, 3): von Mises,
+    or the bounds of :mod:`lifespan_fea.measure`); the gain is sqrt(lambda_max) of the 2x2
+    matrix [rx ry]^T M_e [rx ry], in closed form.
     """
-    def blocks(r):
-        return r[:, :n_elem], r[:, n_elem:2 * n_elem], r[:, 2 * n_elem:]
+    n_elem = metric.shape[0]
 
-    def m_dot(a, b):
-        return a[0] * b[0] - 0.5 * (a[0] * b[1] + a[1] * b[0]) + a[1] * b[1] + 3.0 * a[2] * b[2]
+    def blocks(r):
+        return np.stack([r[:, :n_elem], r[:, n_elem:2 * n_elem], r[:, 2 * n_elem:]])
 
     bx, by = blocks(rx), blocks(ry)
-    cxx, cyy, cxy = m_dot(bx, bx), m_dot(by, by), m_dot(bx, by)
+    cxx = np.einsum('eij,ike,jke->ke', metric, bx, bx)
+    cyy = np.einsum('eij,ike,jke->ke', metric, by, by)
+    cxy = np.einsum('eij,ike,jke->ke', metric, bx, by)
     half_tr = 0.5 * (cxx + cyy)
     lam = half_tr + np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + cxy ** 2, 0.0))
     # A little slack keeps this an upper bound under rounding.
     return np.sqrt(np.maximum(lam, 0.0)) * (1.0 + 1e-12)
 
 
-def cache_key(content_hash: str, mesh_key: str) -> str:
-    """Return the cache key of one (tool content, mesh parameters) pair."""
-    return hashlib.sha256(
-        ('%s|%s|%s' % (CACHE_VERSION, content_hash, mesh_key)).encode()).hexdigest()[:32]
+def cache_key(content_hash: str, mesh_key: str, measure: str = 'signed') -> str:
+    """Return the cache key of one (tool content, mesh parameters, stress measure)."""
+    return hashlib.sha256(('%s|%s|%s|%s' % (CACHE_VERSION, content_hash, mesh_key,
+                                            measure)).encode()).hexdigest()[:32]
 
 
 class ResponseBasis:
@@ -62,10 +65,15 @@ class ResponseBasis:
     :param mesh: the tool mesh.
     :param model_factory: builds the factorised :class:`PlaneStressModel`; called only when
         rows are missing (a basis loaded from the cache never needs it for outline loads).
+    :param metric: (E, 3, 3) the quadratic forms that bound the stress measure per element
+        (:func:`lifespan_fea.measure.metrics`); von Mises when None.
     """
 
-    def __init__(self, mesh: Mesh, model_factory: Callable[[], PlaneStressModel]):
+    def __init__(self, mesh: Mesh, model_factory: Callable[[], PlaneStressModel],
+                 metric: Optional[np.ndarray] = None):
         self.mesh = mesh
+        self.metric = metric if metric is not None else np.broadcast_to(
+            VON_MISES_METRIC, (mesh.n_elements, 3, 3))
         self._factory = model_factory
         self._model: Optional[PlaneStressModel] = None
         self.n_dof = 2 * len(mesh.nodes)
@@ -139,8 +147,8 @@ class ResponseBasis:
             new = np.zeros((len(missing), 2, n_e))
             for corner in (0, 1):
                 a, m = be[missing, corner], be[missing, 2]
-                new[:, corner] = node_von_mises_gain(rows(a, 0) - rows(m, 0),
-                                                     rows(a, 1) - rows(m, 1), n_e)
+                new[:, corner] = node_gain(rows(a, 0) - rows(m, 0), rows(a, 1) - rows(m, 1),
+                                           self.metric)
             self._edge_slot[missing] = np.arange(len(self._edge_gain),
                                                  len(self._edge_gain) + len(missing))
             self._edge_gain = np.concatenate([self._edge_gain, new]) if len(
@@ -170,13 +178,13 @@ class ResponseBasis:
                            & (self._row_of[1::2] >= 0))[0]
         if len(nodes) == 0:
             return
-        q = node_von_mises_gain(self._rows[self._row_of[2 * nodes]],
-                                self._rows[self._row_of[2 * nodes + 1]], self.mesh.n_elements)
+        q = node_gain(self._rows[self._row_of[2 * nodes]],
+                      self._rows[self._row_of[2 * nodes + 1]], self.metric)
         self._q_of[nodes] = np.arange(len(self._qn), len(self._qn) + len(nodes))
         self._qn = np.vstack([self._qn, q]) if len(self._qn) else q
 
     def node_gain(self, nodes: np.ndarray) -> np.ndarray:
-        """Return Q[n, e] (k, E): max von Mises at e per newton at node n, any direction."""
+        """Return Q[n, e] (k, E): max |measure| at e per newton at node n, any direction."""
         nodes = np.asarray(nodes, dtype=np.int64)
         self.ensure(np.concatenate([2 * nodes, 2 * nodes + 1]))
         return self._qn[self._q_of[nodes]]

@@ -1,8 +1,10 @@
 """
 The RUL pipeline of the paper's Fig. RUL_cal, from load history to tool RUL.
 
-Load history -> FEA stress history -> rainflow -> Basquin / Miner -> element RUL -> tool
-RUL (eta* = min_i (1 / D_i - 1)).
+Load history -> conditioning (:mod:`conditioning`: low-pass below f1 / 4, fixed grid,
+zero ends) -> FEA stress history -> stress measure (:mod:`measure`: signed surface
+stress) -> rainflow -> Basquin / Miner -> element RUL -> tool RUL
+(eta* = min_i (1 / D_i - 1)).
 
 :class:`ToolModel` holds everything that is computed once per tool and mesh (mesh, load
 mapper, unit-load response basis, cached on disk); :func:`estimate_rul` is the per-episode
@@ -15,11 +17,14 @@ import math
 import pathlib
 from typing import Optional
 
+from lifespan_fea import measure as measures
+from lifespan_fea.conditioning import conditioning_matrix, ConditioningConfig
 from lifespan_fea.damage import (all_damage, bound_from_extent, DamageConfig, max_damage,
                                  rul_from_damage)
 from lifespan_fea.fea import (edge_shape, LoadMapper, LoadMapperConfig, Placement,
                               PlaneStressModel, von_mises)
 from lifespan_fea.mesh import Mesh, mesh_tool, MeshConfig
+from lifespan_fea.modal import natural_frequencies
 from lifespan_fea.response import cache_key, ResponseBasis
 from lifespan_tools.history import LoadHistory
 from lifespan_tools.tool import load_tool, Tool
@@ -29,11 +34,23 @@ import scipy.sparse as sp
 
 @dataclass(frozen=True)
 class FeaConfig:
-    """Everything that decides an FEA result besides the tool and the loads."""
+    """
+    Everything that decides an FEA result besides the tool and the loads.
+
+    :param measure: the stress rainflow counts: ``'signed'`` (surface tangential stress,
+        critical-plane normal stress inside; the default) or ``'von_mises'``.
+    """
 
     mesh: MeshConfig = field(default_factory=MeshConfig)
     loads: LoadMapperConfig = field(default_factory=LoadMapperConfig)
     damage: DamageConfig = field(default_factory=DamageConfig)
+    conditioning: ConditioningConfig = field(default_factory=ConditioningConfig)
+    measure: str = 'signed'
+
+    def __post_init__(self):
+        if self.measure not in measures.MEASURES:
+            raise ValueError('measure must be one of %s, got %r'
+                             % (measures.MEASURES, self.measure))
 
 
 @dataclass(frozen=True)
@@ -44,7 +61,8 @@ class RulResult:
     :param rul: tool RUL eta* (executions left); +inf when the history does no damage.
     :param max_damage: Miner damage D of the weakest element for this history.
     :param weakest_element: index of that element (-1 when nothing is damaged).
-    :param weakest_point: its centroid (x, y), tool frame, m ((0, 0) if none).
+    :param weakest_point: its stress point (x, y), tool frame, m ((0, 0) if none): the
+        mid-point of its outline edge, or its centroid inside the plate.
     :param element_damage: damage of every element, only when asked for (else None).
     :param n_rainflow: elements on which full rainflow ran.
     :param out_of_plane_fraction: share of force magnitude normal to the plate (dropped).
@@ -75,10 +93,14 @@ class ToolModel:
         self.config = config
         self.mesh: Mesh = mesh_tool(tool, config.mesh)
         self.mapper = LoadMapper(self.mesh, tool.mount, config.loads)
-        self.basis = ResponseBasis(self.mesh, lambda: PlaneStressModel(self.mesh, tool.material))
+        self.functionals = measures.outline_functionals(self.mesh)
+        self.stress_points = self.mesh.stress_points
+        self.basis = ResponseBasis(self.mesh, lambda: PlaneStressModel(self.mesh, tool.material),
+                                   measures.metrics(self.mesh, config.measure))
+        self._frequencies = None
         self.cache_path = None
         if cache_dir is not None:
-            key = cache_key(tool.content_hash, config.mesh.key())
+            key = cache_key(tool.content_hash, config.mesh.key(), config.measure)
             self.cache_path = pathlib.Path(cache_dir) / ('%s-%s.npz' % (tool.name, key))
         self.loaded_from_cache = False
         self.cache_error = ''
@@ -102,6 +124,25 @@ class ToolModel:
                 self.basis.save(self.cache_path)
             except OSError as exc:       # an unwritable cache costs time, not the answer
                 self.cache_error = '%s: cannot write the cache: %s' % (self.cache_path, exc)
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """Return the first three in-plane natural frequencies, Hz (computed once)."""
+        if self._frequencies is None:
+            self._frequencies = natural_frequencies(self.mesh, self.tool.material, 3)
+        return self._frequencies
+
+    @property
+    def cutoff_hz(self) -> float:
+        """Return the low-pass cutoff in use: the configured one, at most f1 / 4."""
+        return float(min(self.config.conditioning.cutoff_hz, 0.25 * self.frequencies_hz[0]))
+
+    def conditioning(self, history: LoadHistory):
+        """Return ``(C, grid)`` of the configured conditioning, or (None, time) if raw."""
+        cfg = self.config.conditioning
+        if cfg.raw:
+            return None, history.time
+        return conditioning_matrix(history.time, self.cutoff_hz, cfg.resample_hz)
 
     def _contacts(self, history: LoadHistory):
         """Per-contact nodes (L, 6) and nodal weights (L, 6) (unused slots weigh 0)."""
@@ -136,16 +177,35 @@ class ToolModel:
         m = len(el)
         return np.stack([h[:, :m], h[:, m:2 * m], h[:, 2 * m:]])
 
-    def stress_history(self, history: LoadHistory, elements=None) -> np.ndarray:
+    def conditioned_load_matrix(self, history: LoadHistory, nodes=None, w=None):
+        """``(C @ W, rows)``: the nodal loads on the conditioned grid (exact by linearity)."""
+        wmat, rows = self.load_matrix(history, nodes, w)
+        c, _ = self.conditioning(history)
+        return (wmat if c is None else np.asarray((wmat.T @ c.T).T)), rows
+
+    def stress_history(self, history: LoadHistory, elements=None,
+                       conditioned: bool = True) -> np.ndarray:
         """
-        Centroid stress components (3, T, E') of every sample, via the response basis.
+        Stress components (3, T', E') at the stress points, via the response basis.
 
         :param elements: element indices to evaluate (default: all).
+        :param conditioned: on the conditioned grid (default), or one per raw sample.
         """
+        if conditioned:
+            return self.stresses_from(*self.conditioned_load_matrix(history), elements)
         return self.stresses_from(*self.load_matrix(history), elements)
 
+    def measure_history(self, history: LoadHistory, elements=None) -> np.ndarray:
+        """Return the series rainflow counts (T', E'), Pa: conditioned, configured measure."""
+        return self.measure_of(self.stress_history(history, elements), elements)
+
+    def measure_of(self, s: np.ndarray, elements=None) -> np.ndarray:
+        """Return the configured measure (T, E') of stress components (3, T, E')."""
+        ell = self.functionals if elements is None else self.functionals[elements]
+        return measures.series(s, ell, self.config.measure)
+
     def von_mises_history(self, history: LoadHistory, elements=None) -> np.ndarray:
-        """Von Mises stress (T, E') of every (or the given) element per load sample, Pa."""
+        """Von Mises stress (T', E') of every (or the given) element, conditioned, Pa."""
         s = self.stress_history(history, elements)
         return von_mises(s[0], s[1], s[2])
 
@@ -153,10 +213,11 @@ class ToolModel:
         """
         Upper bounds on every element's damage without computing its stress history.
 
-        Von Mises stress is a norm, vm = |sigma|_M. With Q[n, e] the largest vm at element e
-        per newton at node n over all directions
-        (:func:`~lifespan_fea.response.node_von_mises_gain`), a contact with force F and
-        nodal weights N_n adds at most |F| sum_n |N_n| max_n Q[n, e] (triangle inequality).
+        Each measure is bounded by a norm, |measure| <= |sigma|_M (von Mises; the signed
+        measures of :mod:`measure`). With Q[n, e] the largest norm at element e per newton
+        at node n over all directions (:func:`~lifespan_fea.response.node_gain`), a
+        contact with force F and nodal weights N_n adds at most |F| sum_n |N_n| max_n
+        Q[n, e] (triangle inequality).
 
         - Maximum: over runs of samples that touch the same node sets, each set's largest
           |F| sum |N| times its largest gain.
@@ -166,6 +227,10 @@ class ToolModel:
           corner), the latter bounded by the edge gains of
           :meth:`~lifespan_fea.response.ResponseBasis.edge_gains`. Other steps use
           vm(t) + vm(t+1).
+        - Conditioning: the low-pass kernel is non-negative with unit mass, so it raises
+          neither the maximum nor the total variation of the zero-padded raw series; the
+          padding adds at most the maximum at each end.
+        - Range: max - min <= max for von Mises (>= 0), <= 2 max for a signed measure.
         """
         n_t, n_e = history.n_samples, self.mesh.n_elements
         nodes, w = placed.nodes, placed.weights
@@ -243,11 +308,21 @@ class ToolModel:
         used = np.nonzero(gcoef.any(axis=1))[0]
         g = self.basis.edge_gains(used)
         tv = qcoef @ qmax + np.einsum('kc,kce->e', gcoef[used], g)
-        return bound_from_extent(hi, hi, tv, self.tool.material, self.config.damage)
+        signed = self.config.measure != 'von_mises'
+        if not self.config.conditioning.raw:
+            tv = tv + 2.0 * hi
+        return bound_from_extent(hi, 2.0 * hi if signed else hi, tv, self.tool.material,
+                                 self.config.damage)
 
 
-def direct_stress_history(model: ToolModel, history: LoadHistory) -> np.ndarray:
-    """Compute stresses (3, T, E) the reference way: each sample's load vector, solved."""
+def direct_stress_history(model: ToolModel, history: LoadHistory,
+                          conditioned: bool = True) -> np.ndarray:
+    """
+    Compute stresses (3, T', E) the reference way: each sample's load vector, solved.
+
+    The conditioning (when asked for) is applied to the stresses, one solve per raw sample:
+    independent of the fast path's conditioning of the nodal loads.
+    """
     fea = model.basis.model
     f = np.zeros((fea.n_dof, history.n_samples))
     for t in range(history.n_samples):
@@ -256,7 +331,9 @@ def direct_stress_history(model: ToolModel, history: LoadHistory) -> np.ndarray:
             f[:, t] = fea.load_vector(model.mapper, history.point[sel, :2],
                                       history.force[sel, :2])
     u = fea.solve(f)
-    return fea.stresses(u).transpose(0, 2, 1)
+    s = fea.stresses(u).transpose(0, 2, 1)                      # (3, T, E)
+    c, _ = model.conditioning(history) if conditioned else (None, None)
+    return s if c is None else np.einsum('jt,kte->kje', c, s)
 
 
 def fast_max_damage(model: ToolModel, history: LoadHistory, first_batch: int = 8):
@@ -269,7 +346,7 @@ def fast_max_damage(model: ToolModel, history: LoadHistory, first_batch: int = 8
     material, cfg = model.tool.material, model.config.damage
     placed = model.mapper.place(history.point[:, :2])
     bounds = model.damage_upper_bounds(history, placed)
-    wmat, rows = model.load_matrix(history, placed.nodes, placed.weights)
+    wmat, rows = model.conditioned_load_matrix(history, placed.nodes, placed.weights)
     order = np.argsort(-bounds, kind='stable')
     order = order[bounds[order] > 0]
     best, best_e, n_rf = 0.0, -1, 0
@@ -280,8 +357,8 @@ def fast_max_damage(model: ToolModel, history: LoadHistory, first_batch: int = 8
         cand = cand[bounds[cand] > best]
         if len(cand) == 0:
             break
-        vm = von_mises(*model.stresses_from(wmat, rows, cand))
-        d, e, visited = max_damage(vm, material, cfg, best)
+        series = model.measure_of(model.stresses_from(wmat, rows, cand), cand)
+        d, e, visited = max_damage(series, material, cfg, best)
         n_rf += visited
         if e >= 0:
             best, best_e = d, int(cand[e])
@@ -296,7 +373,7 @@ def estimate_rul(model: ToolModel, history: LoadHistory, full_map: bool = False)
     material = model.tool.material
     cfg = model.config.damage
     if full_map:
-        dmg = all_damage(model.von_mises_history(history), material, cfg)
+        dmg = all_damage(model.measure_history(history), material, cfg)
         weakest = int(np.argmax(dmg)) if np.any(dmg > 0) else -1
         d_max = float(dmg[weakest]) if weakest >= 0 else 0.0
         n_rf = int(np.sum(dmg > 0))
@@ -304,6 +381,6 @@ def estimate_rul(model: ToolModel, history: LoadHistory, full_map: bool = False)
         dmg = None
         d_max, weakest, n_rf = fast_max_damage(model, history)
     rul = float(rul_from_damage(np.array([d_max]))[0]) if d_max > 0 else math.inf
-    point = (tuple(float(v) for v in model.mesh.centroids[weakest]) if weakest >= 0
+    point = (tuple(float(v) for v in model.stress_points[weakest]) if weakest >= 0
              else (0.0, 0.0))
     return RulResult(rul, d_max, weakest, point, dmg, n_rf, history.planar_fraction_dropped())

@@ -15,6 +15,7 @@ import pathlib
 import threading
 from typing import Dict, List, Optional, Tuple
 
+from lifespan_fea.conditioning import ConditioningConfig
 from lifespan_fea.damage import DamageConfig
 from lifespan_fea.fea import FeaError, LoadMapperConfig
 from lifespan_fea.ledger import DamageLedger, LedgerError
@@ -37,7 +38,8 @@ def default_cache_dir() -> pathlib.Path:
 #: Valid ranges of the numeric parameters (also declared on the ROS parameters).
 PARAMETER_RANGES: Dict[str, Tuple[float, float]] = {
     'mesh_size_m': (1e-4, 0.05), 'rul_cap': (1.0, 1e300), 'contact_tolerance_m': (0.0, 0.05),
-    'endurance_limit_pa': (0.0, 1e12), 'max_cached_tools': (1, 1000)}
+    'endurance_limit_pa': (0.0, 1e12), 'max_cached_tools': (1, 1000),
+    'cutoff_hz': (0.1, 1000.0), 'resample_hz': (1.0, 1e5), 'hysteresis_gate': (0.0, 0.2)}
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,16 @@ class FeaServiceConfig:
     :param max_cached_tools: prepared tool models kept in memory.
     :param materials_file: the materials file that tool files name their material from
         ('' = the shipped one, :data:`~lifespan_tools.tool.MATERIALS_FILE`).
+    :param conditioning: ``'lowpass'`` (Gaussian low-pass, fixed grid, zero ends) or
+        ``'raw'`` (every sample as it is, for comparison); see
+        :mod:`lifespan_fea.conditioning`.
+    :param cutoff_hz: -3 dB frequency of the low-pass, Hz; at most f1 / 4 of the tool is
+        used.
+    :param resample_hz: rate of the conditioned grid, Hz (>= 8 x cutoff_hz).
+    :param stress_measure: ``'signed'`` (surface tangential stress, critical-plane normal
+        stress inside) or ``'von_mises'``.
+    :param hysteresis_gate: rainflow ignores excursions below this fraction of an
+        element's stress range (a guard, not a filter).
     """
 
     tool: str = 'tool1'
@@ -70,6 +82,11 @@ class FeaServiceConfig:
     precompute_builtin: bool = True
     max_cached_tools: int = 16
     materials_file: str = ''
+    conditioning: str = 'lowpass'
+    cutoff_hz: float = ConditioningConfig.cutoff_hz
+    resample_hz: float = ConditioningConfig.resample_hz
+    stress_measure: str = 'signed'
+    hysteresis_gate: float = DamageConfig.hysteresis_gate
 
     def __post_init__(self):
         for name, (lo, hi) in PARAMETER_RANGES.items():
@@ -81,6 +98,7 @@ class FeaServiceConfig:
             raise ValueError('tool must be a built-in id or a tool YAML path')
         if not isinstance(self.materials_file, str):
             raise ValueError('materials_file must be a path or empty')
+        self.fea_config()           # the conditioning and measure checks
 
     def materials_path(self) -> pathlib.Path:
         """Return the materials file in use."""
@@ -92,7 +110,11 @@ class FeaServiceConfig:
             mesh=MeshConfig.of_size(self.mesh_size_m),
             loads=LoadMapperConfig(tolerance_m=float(self.contact_tolerance_m)),
             damage=DamageConfig(goodman=self.goodman,
-                                endurance_limit_pa=float(self.endurance_limit_pa)))
+                                endurance_limit_pa=float(self.endurance_limit_pa),
+                                hysteresis_gate=float(self.hysteresis_gate)),
+            conditioning=ConditioningConfig(self.conditioning, float(self.cutoff_hz),
+                                            float(self.resample_hz)),
+            measure=self.stress_measure)
 
     def cache_path(self) -> pathlib.Path:
         """Return the cache folder in use."""

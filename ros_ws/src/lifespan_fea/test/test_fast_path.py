@@ -52,7 +52,10 @@ def test_pruned_rul_is_exact(tool1_model, rng, contacts):
     for _ in range(5):
         history = _random_history(tool1_model, rng, n_samples=80, max_contacts=contacts,
                                   interior=contacts > 1)
-        full = all_damage(tool1_model.von_mises_history(history), tool1_model.tool.material)
+        full = all_damage(tool1_model.measure_history(history), tool1_model.tool.material)
+        direct = all_damage(tool1_model.measure_of(direct_stress_history(tool1_model, history)),
+                            tool1_model.tool.material)
+        assert np.allclose(full, direct, rtol=1e-9, atol=1e-12 * full.max())
         result = estimate_rul(tool1_model, history)
         assert result.max_damage == full.max()
         assert result.weakest_element == int(np.argmax(full))
@@ -118,3 +121,66 @@ def test_cache_round_trip_and_key(tmp_path, rng):
     # A corrupt cache file is not trusted: it is recomputed.
     first.cache_path.write_bytes(b'not an npz')
     assert not ToolModel(parse_tool(text, 'd'), cache_dir=tmp_path).loaded_from_cache
+
+
+def _edge_walk(model, rng, n=60):
+    """Walk a contact along one outline edge, then over the corner onto the next."""
+    mesh = model.mesh
+    be = mesh.boundary_edges
+    free = ~mesh.clamped[be[:, 0]] & ~mesh.clamped[be[:, 1]]
+    while True:
+        k = int(rng.choice(np.nonzero(free)[0]))
+        nxt = np.nonzero((be[:, 0] == be[k, 1]) & free)[0]
+        if len(nxt):
+            break
+    a, b, c = mesh.nodes[be[k, 0]], mesh.nodes[be[k, 1]], mesh.nodes[be[nxt[0], 1]]
+    s = np.linspace(0.02, 1.98, n)
+    pts = np.where(s[:, None] < 1, a + s[:, None] * (b - a), b + (s[:, None] - 1) * (c - b))
+    f = rng.normal(0, 10, (n, 2)) + rng.normal(0, 10, 2)
+    return LoadHistory.from_arrays(np.arange(n) / 240.0, np.arange(n),
+                                   np.column_stack([pts, np.zeros(n)]),
+                                   np.column_stack([f, np.zeros(n)]))
+
+
+@pytest.mark.parametrize('measure,mode', [('signed', 'lowpass'), ('signed', 'raw'),
+                                          ('von_mises', 'lowpass'), ('von_mises', 'raw')])
+def test_every_damage_bound_holds_on_adversarial_histories(tool1_model, cache_dir, rng,
+                                                           measure, mode):
+    """Element by element: the pruning bound >= the exact damage (same and adjacent edges)."""
+    from lifespan_fea.conditioning import ConditioningConfig
+    from lifespan_fea.rul import FeaConfig
+    model = ToolModel(tool1_model.tool, FeaConfig(
+        measure=measure, conditioning=ConditioningConfig(mode=mode)), cache_dir=cache_dir)
+    for _ in range(4):
+        history = _edge_walk(model, rng)
+        placed = model.mapper.place(history.point[:, :2])
+        bounds = model.damage_upper_bounds(history, placed)
+        exact = all_damage(model.measure_history(history), model.tool.material)
+        assert exact.max() > 0
+        assert np.all(bounds >= exact), np.max(exact / np.where(bounds > 0, bounds, 1e-300))
+        result = estimate_rul(model, history)
+        assert result.max_damage == pytest.approx(exact.max(), rel=1e-9)
+
+
+def test_signed_stress_counts_a_press_pull_reversal_in_full(tool1_model):
+    """The same push, then the same pull: a full range, 2^b the damage of half of it."""
+    from lifespan_fea.conditioning import ConditioningConfig
+    from lifespan_fea.rul import FeaConfig
+    raw_signed = ToolModel(tool1_model.tool, FeaConfig(
+        conditioning=ConditioningConfig(mode='raw')), cache_dir=None)
+    raw_vm = ToolModel(tool1_model.tool, FeaConfig(
+        conditioning=ConditioningConfig(mode='raw'), measure='von_mises'), cache_dir=None)
+    t = np.arange(4) * 1.0
+    f = np.array([[0.0, 0.0], [0.0, -10.0], [0.0, 10.0], [0.0, 0.0]])
+    history = LoadHistory.from_arrays(t, [1, 2], [[0.0, 0.17, 0.0]] * 2,
+                                      np.column_stack([f[1:3], np.zeros(2)]))
+    e = estimate_rul(raw_signed, history).weakest_element
+    s = raw_signed.measure_history(history, np.array([e]))[:, 0]
+    assert s[1] == pytest.approx(-s[2], rel=1e-12) and abs(s[1]) > 0
+    vm = raw_vm.measure_history(history, np.array([e]))[:, 0]
+    assert vm[1] == pytest.approx(vm[2], rel=1e-12)
+    # On the traction-free outline the state is uniaxial: |sigma_t| is von Mises there.
+    assert abs(s[1]) == pytest.approx(vm[1], rel=0.05)
+    d_signed = estimate_rul(raw_signed, history).max_damage
+    d_vm = estimate_rul(raw_vm, history).max_damage
+    assert d_signed > 50 * d_vm              # 2^8 = 256 for an exactly uniaxial state

@@ -113,3 +113,15 @@ def test_bounds_hold_and_pruned_max_is_exact(config, rng):
         d, e, visited = max_damage(hist, MATERIAL, config)
         assert d == exact.max() and (d == 0 or e == int(np.argmax(exact)))
         assert visited <= 40
+
+
+def test_hysteresis_gate_drops_only_small_excursions():
+    """Worked by hand: the ripples (0.1) go, the 10 and the 5 stay."""
+    from lifespan_fea.rainflow_count import hysteresis
+    series = np.array([0, 10, 9.9, 10, 0, 0.1, 0, 5, 0], dtype=float)
+    idx, val = hysteresis(*reversals(series), 0.5)
+    assert val.tolist() == [0, 10, 0, 5, 0] and idx.tolist() == [0, 1, 4, 7, 8]
+    ours = [c[:3] for c in extract_cycles(series, gate=0.5)]
+    theirs = [c[:3] for c in rainflow.extract_cycles([0, 10, 0, 5, 0])]
+    assert sorted(ours) == sorted(theirs)
+    assert extract_cycles(series, gate=0.0) == list(rainflow.extract_cycles(series))

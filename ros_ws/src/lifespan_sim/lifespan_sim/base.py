@@ -152,6 +152,7 @@ class ToolTaskEnv(gym.Env):
         self._time = 0.0
         self._steps = 0
         self._done = True
+        self._command = np.zeros(6)
         self.history: List[LoadHistory] = []
 
     def move(self, waypoints: List[np.ndarray], substeps: int,
@@ -159,11 +160,14 @@ class ToolTaskEnv(gym.Env):
         """
         Follow joint way-points over ``substeps`` physics steps, recording the contacts.
 
-        ``waypoints[0]`` is the current configuration; joint targets are interpolated
-        between way-points. ``before_substep`` (if given) is called before every physics
-        step (e.g. springs). Returns the step's loads (one sample per substep) and the
-        flange wrench (median over the substeps: pybullet's joint F/T sensor spikes on
-        contact impacts, bullet3#4486).
+        ``waypoints[0]`` is the last commanded configuration (:attr:`_command`, not the
+        measured one: restarting each period from the lagging measured joints made the
+        joint targets jump back at every control step, and the tool hit what it pushed
+        with a force spike there); joint targets are interpolated between way-points.
+        ``before_substep`` (if given) is called before every physics step (e.g. springs).
+        Returns the step's loads (one sample per substep) and the flange wrench (median
+        over the substeps: pybullet's joint F/T sensor spikes on contact impacts,
+        bullet3#4486).
         """
         n_way = len(waypoints) - 1
         recorder, wrenches = self.robot.recorder(), []
@@ -182,6 +186,7 @@ class ToolTaskEnv(gym.Env):
             wrenches.append(self.robot.flange_wrench())
             if self.substep_hook is not None:
                 self.substep_hook(k)
+        self._command = np.array(waypoints[-1], dtype=float)
         loads = recorder.history()
         self.history.append(loads)
         return loads, np.median(np.asarray(wrenches), axis=0)

@@ -261,6 +261,7 @@ class DoorOpeningEnv(ToolTaskEnv):
         self.robot.set_tool_friction(self.params['tool_friction'])
         self._springs_scale = self.params['spring_scale']
         self.robot.reset_joints(self._q0)
+        self._command = np.array(self._q0, dtype=float)
         for j in (0, 1):
             c.resetJointState(self.door, j, 0.0, 0.0)
         self._set_latch(True)
@@ -275,7 +276,7 @@ class DoorOpeningEnv(ToolTaskEnv):
         ang0, pos0 = self._angle, self._pos.copy()
         self._angle = ang0 + a[0] * cfg.max_rot_rad
         self._pos = pos0 + np.array([0.0, a[1], a[2]]) * cfg.max_step_m
-        way = [self.robot.joint_positions()]
+        way = [self._command.copy()]
         for w in range(1, self.waypoints + 1):
             f = w / self.waypoints
             rot = self._rotation(ang0 + f * (self._angle - ang0))

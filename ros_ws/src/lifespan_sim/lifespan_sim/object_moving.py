@@ -128,6 +128,7 @@ class ObjectMovingEnv(ToolTaskEnv):
                                           [0, 0, 0, 1])
         c.resetBaseVelocity(self.object, [0, 0, 0], [0, 0, 0])
         self.robot.reset_joints(self._q0)
+        self._command = np.array(self._q0, dtype=float)
         self._target = np.array(cfg.ee_start_xy_m, dtype=float)
         self._begin_episode()
         return self._obs(), {'params': dict(self.params)}
@@ -143,7 +144,7 @@ class ObjectMovingEnv(ToolTaskEnv):
         # targets interpolated between them (IK at every substep would cost most of the
         # step for a 3 cm move).
         n_way = max(1, min(cfg.substeps, self.waypoints))
-        way = [self.robot.joint_positions()]
+        way = [self._command.copy()]
         for w in range(1, n_way + 1):
             xy = start + (w / n_way) * (self._target - start)
             way.append(self.robot.ik([xy[0], xy[1], self.plate_z], rest=list(way[-1])))

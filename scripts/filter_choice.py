@@ -1,0 +1,61 @@
+"""
+Why a Gaussian low-pass and not a Butterworth: the ringing at contact onset and release.
+
+Tool1's pushes and door strategies (seed 0, 240 Hz): the weakest element's raw stress
+series is low-passed at the same -3 dB cutoff by the Gaussian of the conditioning and by
+a 4th-order Butterworth run forward and backward (``scipy.signal.filtfilt``, zero phase),
+on the same zero-padded 200 Hz grid. Printed: the peak stress and the damage of each,
+and their ratios. Run: env/run.sh python scripts/filter_choice.py  (about 20 s)
+"""
+
+from lifespan_bringup_py.strategies import face_offsets
+from lifespan_fea.conditioning import condition_series
+from lifespan_fea.damage import element_damage
+from lifespan_fea.rul import estimate_rul, ToolModel
+from lifespan_fea.service import default_cache_dir
+from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
+from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
+from lifespan_sim.scripted import DOOR_STRATEGIES, push_at_offset, run_actions
+import numpy as np
+from scipy.signal import butter, filtfilt
+
+
+def main() -> None:
+    model = ToolModel.from_id('tool1', cache_dir=default_cache_dir())
+    cfg = model.config.conditioning
+    cutoff = model.cutoff_hz
+    histories = {}
+    env = ObjectMovingEnv(ObjectMovingConfig(tool='tool1'))
+    for fraction, u in face_offsets(model.tool).items():
+        push_at_offset(env, u, seed=0)
+        histories['push %+.1f' % fraction] = env.load_history()
+    env.close()
+    env = DoorOpeningEnv(DoorOpeningConfig(tool='tool1'))
+    for name, actions in DOOR_STRATEGIES.items():
+        run_actions(env, actions, seed=0)
+        histories[name] = env.load_history()
+    env.close()
+    # filtfilt squares the magnitude response: design for -3 dB of the pair at the cutoff.
+    b, a = butter(4, cutoff / (0.5 * cfg.resample_hz) / 1.0905)
+    print('cutoff %.3g Hz; peak |stress| (MPa) and damage of the weakest element' % cutoff)
+    print('%-32s %9s %9s %7s %11s %11s %9s' % ('strategy', 'Gauss', 'Butter', 'ratio',
+                                               'D Gauss', 'D Butter', 'ratio'))
+    for name, h in histories.items():
+        e = estimate_rul(model, h).weakest_element
+        raw = model.measure_of(model.stress_history(h, np.array([e]), conditioned=False),
+                               np.array([e]))[:, 0]
+        grid, gauss = condition_series(h.time, raw, cfg)
+        # The same hold-and-resample onto the grid, unfiltered, then the Butterworth.
+        held = np.interp(grid, h.time, raw, left=0.0, right=0.0)
+        pad = int(3 * cfg.resample_hz / cutoff)
+        butter_out = filtfilt(b, a, np.concatenate([np.zeros(pad), held, np.zeros(pad)]))
+        butter_out = butter_out[pad:-pad]
+        dg = element_damage(gauss, model.tool.material)
+        db = element_damage(butter_out, model.tool.material)
+        pg, pb = np.abs(gauss).max() / 1e6, np.abs(butter_out).max() / 1e6
+        print('%-32s %9.3f %9.3f %7.3f %11.3g %11.3g %9.2f' % (name, pg, pb, pb / pg, dg, db,
+                                                               db / dg))
+
+
+if __name__ == '__main__':
+    main()
