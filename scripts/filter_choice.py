@@ -3,8 +3,8 @@ Why a Gaussian low-pass and not a Butterworth: the ringing at contact onset and 
 
 Tool1's pushes and door strategies (seed 0, 240 Hz): the weakest element's raw stress
 series is low-passed at the same -3 dB cutoff by the Gaussian of the conditioning and by
-a 4th-order Butterworth run forward and backward (``scipy.signal.filtfilt``, zero phase),
-on the same zero-padded 200 Hz grid. Printed: the peak stress and the damage of each,
+a 4th-order Butterworth run forward and backward (``scipy.signal.filtfilt``, zero phase)
+at the physics rate, zero-padded, then read on the same 200 Hz grid. Printed: the peak stress and the damage of each,
 and their ratios. Run: env/run.sh python scripts/filter_choice.py  (about 20 s)
 """
 
@@ -36,7 +36,8 @@ def main() -> None:
         histories[name] = env.load_history()
     env.close()
     # filtfilt squares the magnitude response: design for -3 dB of the pair at the cutoff.
-    b, a = butter(4, cutoff / (0.5 * cfg.resample_hz) / 1.0905)
+    fs = 1.0 / float(np.median(np.diff(next(iter(histories.values())).time)))
+    b, a = butter(4, cutoff / (0.5 * fs) / 1.0905)
     print('cutoff %.3g Hz; peak |stress| (MPa) and damage of the weakest element' % cutoff)
     print('%-32s %9s %9s %7s %11s %11s %9s' % ('strategy', 'Gauss', 'Butter', 'ratio',
                                                'D Gauss', 'D Butter', 'ratio'))
@@ -45,11 +46,12 @@ def main() -> None:
         raw = model.measure_of(model.stress_history(h, np.array([e]), conditioned=False),
                                np.array([e]))[:, 0]
         grid, gauss = condition_series(h.time, raw, cfg)
-        # The same hold-and-resample onto the grid, unfiltered, then the Butterworth.
-        held = np.interp(grid, h.time, raw, left=0.0, right=0.0)
-        pad = int(3 * cfg.resample_hz / cutoff)
-        butter_out = filtfilt(b, a, np.concatenate([np.zeros(pad), held, np.zeros(pad)]))
-        butter_out = butter_out[pad:-pad]
+        # The Butterworth at the raw rate (zero-padded like the grid), then onto the grid.
+        pad = int(3 * fs / cutoff)
+        out = filtfilt(b, a, np.concatenate([np.zeros(pad), raw, np.zeros(pad)]))
+        t = np.concatenate([h.time[0] - np.arange(pad, 0, -1) / fs, h.time,
+                            h.time[-1] + np.arange(1, pad + 1) / fs])
+        butter_out = np.interp(grid, t, out, left=0.0, right=0.0)
         dg = element_damage(gauss, model.tool.material)
         db = element_damage(butter_out, model.tool.material)
         pg, pb = np.abs(gauss).max() / 1e6, np.abs(butter_out).max() / 1e6
