@@ -4,8 +4,9 @@ Why a Gaussian low-pass and not a Butterworth: the ringing at contact onset and 
 Tool1's pushes and door strategies (seed 0, 240 Hz): the weakest element's raw stress
 series is low-passed at the same -3 dB cutoff by the Gaussian of the conditioning and by
 a 4th-order Butterworth run forward and backward (``scipy.signal.filtfilt``, zero phase)
-at the physics rate, zero-padded, then read on the same 200 Hz grid. Printed: the peak stress and the damage of each,
-and their ratios. Run: env/run.sh python scripts/filter_choice.py  (about 20 s)
+at the physics rate, zero-padded, then read on the same 200 Hz grid. Printed: the peak
+stress and the damage of each, and their ratios. Run: env/run.sh python
+scripts/filter_choice.py  (about 20 s)
 """
 
 from lifespan_bringup_py.strategies import face_offsets
