@@ -6,7 +6,8 @@ Every scripted strategy (Object-Moving's three front-face offsets with Tools 1-4
 door's three with Tools 1-3) runs with 5 seeds at 240, 480 and 960 Hz physics. Each
 episode's damage is computed raw and conditioned, and, at 240 Hz, also with the cutoff
 halved, on the refined mesh, with 10 solver iterations instead of 50, and with the
-randomization off. Work is in log10 D (the RUL is undefined once D >= 1).
+randomization off (the parameters and the object's start position fixed: what remains
+between seeds is noise). Work is in log10 D (the RUL is undefined once D >= 1).
 
 Acceptance per strategy and tool (the load-conditioning issue): median log10 D within 0.3
 between 240 and 960 Hz and within 0.15 between 480 and 960 Hz; halving the cutoff, and 10
@@ -73,7 +74,11 @@ def make_env(task, tool_id, hz, randomize=True, iterations=None):
     if task == 'om':
         cfg = ObjectMovingConfig(tool=tool_id, physics_hz=hz)
         if not randomize:
-            cfg = dataclasses.replace(cfg, randomization=FIXED)
+            # Off means everything the seed draws: the parameters and the start position.
+            centre = tuple(0.5 * (lo + hi) for lo, hi in zip(cfg.object_start_low_m,
+                                                              cfg.object_start_high_m))
+            cfg = dataclasses.replace(cfg, randomization=FIXED, object_start_low_m=centre,
+                                      object_start_high_m=centre)
         env = ObjectMovingEnv(cfg)
     else:
         cfg = DoorOpeningConfig(tool=tool_id, physics_hz=hz)
