@@ -75,8 +75,8 @@ def make_env(task, tool_id, hz, randomize=True, iterations=None):
         cfg = ObjectMovingConfig(tool=tool_id, physics_hz=hz)
         if not randomize:
             # Off means everything the seed draws: the parameters and the start position.
-            centre = tuple(0.5 * (lo + hi) for lo, hi in zip(cfg.object_start_low_m,
-                                                              cfg.object_start_high_m))
+            low, high = cfg.object_start_low_m, cfg.object_start_high_m
+            centre = tuple(0.5 * (lo + hi) for lo, hi in zip(low, high))
             cfg = dataclasses.replace(cfg, randomization=FIXED, object_start_low_m=centre,
                                       object_start_high_m=centre)
         env = ObjectMovingEnv(cfg)

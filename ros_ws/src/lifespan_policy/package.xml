@@ -9,10 +9,12 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lifespan_interfaces</exec_depend>
+  <exec_depend>lifespan_tools</exec_depend>
   <exec_depend>lifespan_fea</exec_depend>
   <exec_depend>lifespan_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- from pip (no rosdep keys): stable-baselines3, torch (CPU), gymnasium -->
 
   <test_depend>python3-pytest</test_depend>
 

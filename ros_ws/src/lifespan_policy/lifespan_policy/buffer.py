@@ -1,0 +1,152 @@
+"""
+The replay buffer of lifespan-guided SAC: credit assignment and ARN at sampling time.
+
+Paper, eq. credit_assign and eq. DRFP: a transition at step t of an episode that ended at
+step T (its own last step) and was successful trains on
+
+    R = R_task + gamma_b^(T - t) * R_life^(e),   R_life^(e) = 1{success} * norm_e(value),
+
+where norm_e uses the normaliser's bounds *at sampling time* (Algorithm 1 relabels every
+transition of an episode once its RUL is known). An SB3 ``ReplayBuffer`` subclass, passed
+to SAC as ``replay_buffer_class`` (``HerReplayBuffer`` is the precedent for episode
+bookkeeping and relabelling at sampling time):
+
+- every transition stores its step index t and its episode id;
+- when an episode ends, its value (the RUL, or the torque for the torque baseline) and
+  its task success are read from the terminal ``info`` (put there by
+  :class:`lifespan_policy.wrappers.LifespanInfo`) and attached to the episode;
+- transitions of an episode still running get no life reward;
+- an episode whose value is missing or not finite (e.g. the FEA refused a contact off the
+  tool) gets no life reward and is counted (:attr:`failed_values`); it is not dropped;
+- the buffer wraps around: a slot's episode link is overwritten with the slot, and the
+  episode table has room for every episode that can still have a transition stored.
+"""
+
+import math
+from typing import Any, Dict, List, Optional
+
+from lifespan_policy.arn import AdaptiveRewardNormalizer, ArnConfig
+import numpy as np
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+
+#: life-reward kinds: 'arn' (ours, torque), 'static' (R = -1/eta + 1), 'none' (baseline)
+LIFE_REWARDS = ('arn', 'static', 'none')
+
+
+class LifespanReplayBuffer(ReplayBuffer):
+    """
+    SB3 replay buffer with the lifespan-guided reward (see the module docstring).
+
+    :param gamma_b: decay of the credit assignment (paper: 0.95, Door-Opening 0.9).
+    :param life_reward: ``'arn'``, ``'static'`` or ``'none'``.
+    :param value_key: the terminal ``info`` key of the episode's value (``'rul'``, or
+        ``'torque'`` for the torque baseline).
+    :param arn: the normaliser's config (``'arn'`` only).
+    """
+
+    def __init__(self, buffer_size: int, observation_space, action_space, device='auto',
+                 n_envs: int = 1, optimize_memory_usage: bool = False,
+                 handle_timeout_termination: bool = True, gamma_b: float = 0.95,
+                 life_reward: str = 'arn', value_key: str = 'rul',
+                 arn: Optional[ArnConfig] = None):
+        super().__init__(buffer_size, observation_space, action_space, device=device,
+                         n_envs=n_envs, optimize_memory_usage=optimize_memory_usage,
+                         handle_timeout_termination=handle_timeout_termination)
+        if not 0.0 <= gamma_b <= 1.0:
+            raise ValueError('gamma_b must lie in [0, 1]')
+        if life_reward not in LIFE_REWARDS:
+            raise ValueError('life_reward must be one of %s' % (LIFE_REWARDS,))
+        self.gamma_b = float(gamma_b)
+        self.life_reward = life_reward
+        self.value_key = value_key
+        self.normalizer = AdaptiveRewardNormalizer(arn or ArnConfig())
+        shape = (self.buffer_size, self.n_envs)
+        self.steps = np.zeros(shape, dtype=np.int64)
+        self.episodes = np.full(shape, -1, dtype=np.int64)
+        # Episode table, indexed by id % capacity; the owner column tells whose slot it is.
+        cap = self.buffer_size * self.n_envs + self.n_envs + 1
+        self._ep_owner = np.full(cap, -1, dtype=np.int64)
+        self._ep_last = np.full(cap, -1, dtype=np.int64)       # T, -1 while running
+        self._ep_value = np.full(cap, np.nan)
+        self._ep_success = np.zeros(cap, dtype=bool)
+        self._t = np.zeros(self.n_envs, dtype=np.int64)
+        self._current = np.arange(self.n_envs, dtype=np.int64)
+        self._next_id = self.n_envs
+        for e in range(self.n_envs):
+            self._open(int(self._current[e]))
+        self.episodes_ended = 0
+        self.failed_values = 0
+
+    def _open(self, episode: int) -> None:
+        k = episode % len(self._ep_owner)
+        self._ep_owner[k], self._ep_last[k] = episode, -1
+        self._ep_value[k], self._ep_success[k] = np.nan, False
+
+    def add(self, obs, next_obs, action, reward, done, infos: List[Dict[str, Any]]) -> None:
+        """Store one transition per env; an ending episode gets its value and success."""
+        self.steps[self.pos] = self._t
+        self.episodes[self.pos] = self._current
+        super().add(obs, next_obs, action, reward, done, infos)
+        self._t += 1
+        for e in np.nonzero(np.asarray(done).reshape(-1))[0]:
+            self._end(int(e), infos[e] if e < len(infos) else {})
+
+    def _end(self, env: int, info: Dict[str, Any]) -> None:
+        episode = int(self._current[env])
+        k = episode % len(self._ep_owner)
+        value = info.get(self.value_key)
+        success = bool(info.get('task_success', False))
+        self._ep_last[k] = self._t[env] - 1
+        self._ep_success[k] = success
+        if value is None or not math.isfinite(float(value)):
+            self.failed_values += 1
+        else:
+            self._ep_value[k] = float(value)
+            if success and self.life_reward == 'arn':
+                self.normalizer.update(float(value))
+        self.episodes_ended += 1
+        self._current[env] = self._next_id
+        self._next_id += 1
+        self._open(int(self._current[env]))
+        self._t[env] = 0
+
+    def life_rewards(self, batch_inds: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """Return gamma_b^(T - t) R_life for the given transitions (0 where none)."""
+        if self.life_reward == 'none':
+            return np.zeros(len(batch_inds))
+        episode = self.episodes[batch_inds, env_indices]
+        k = episode % len(self._ep_owner)
+        live = (episode >= 0) & (self._ep_owner[k] == episode) & (self._ep_last[k] >= 0)
+        value = self._ep_value[k]
+        ok = live & self._ep_success[k] & np.isfinite(value)
+        out = np.zeros(len(batch_inds))
+        if not ok.any():
+            return out
+        if self.life_reward == 'arn':
+            r = self.normalizer.normalize(value[ok])
+        else:                                   # static: R = -1 / eta + 1
+            r = 1.0 - 1.0 / value[ok]
+        t = self.steps[batch_inds, env_indices][ok]
+        out[ok] = self.gamma_b ** (self._ep_last[k][ok] - t) * r
+        return out
+
+    def _get_samples(self, batch_inds: np.ndarray, env=None) -> ReplayBufferSamples:
+        env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+        if self.optimize_memory_usage:
+            next_obs = self._normalize_obs(
+                self.observations[(batch_inds + 1) % self.buffer_size, env_indices, :], env)
+        else:
+            next_obs = self._normalize_obs(self.next_observations[batch_inds, env_indices, :],
+                                           env)
+        reward = self.rewards[batch_inds, env_indices] + self.life_rewards(batch_inds,
+                                                                           env_indices)
+        data = (
+            self._normalize_obs(self.observations[batch_inds, env_indices, :], env),
+            self.actions[batch_inds, env_indices, :],
+            next_obs,
+            (self.dones[batch_inds, env_indices]
+             * (1 - self.timeouts[batch_inds, env_indices])).reshape(-1, 1),
+            self._normalize_reward(reward.reshape(-1, 1).astype(np.float32), env),
+        )
+        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))

@@ -1,0 +1,155 @@
+"""
+In-process training of the paper's methods (the fast path).
+
+SAC from stable-baselines3 with the lifespan replay buffer, the task env and the FEA in
+one process.
+
+Methods (paper, "Baselines for Comparison"):
+
+- ``ours``: R_task + gamma_b^(T-t) R_life, R_life from ARN over the episodes' RULs;
+- ``baseline``: the task reward only;
+- ``static``: R_life = -1/eta + 1 (no ARN), with the same credit assignment;
+- ``torque``: ARN over the episode's flange torque (mean over the steps of |tau|),
+  R = 1 - normalised torque.
+
+The RUL is the FEA's default pipeline (load conditioning, signed stress): never the raw
+substep one.
+"""
+
+from dataclasses import dataclass, field
+import math
+from typing import Callable, Dict, Optional
+
+from lifespan_policy.arn import ArnConfig
+from lifespan_policy.buffer import LifespanReplayBuffer
+from lifespan_policy.wrappers import LifespanInfo
+import numpy as np
+
+METHODS = ('ours', 'baseline', 'static', 'torque')
+TASKS = ('object_moving', 'door_opening')
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """
+    One training run (paper's table: B = 32, gamma = 0.99, gamma_b 0.95 / Door 0.9).
+
+    :param method: one of :data:`METHODS`.
+    :param task: ``'object_moving'`` or ``'door_opening'``.
+    :param tool: built-in tool id.
+    :param seed: seeds SAC, the env's resets and torch.
+    :param gamma_b: credit-assignment decay; None = the paper's for the task.
+    :param arn_mode: ``'linear'`` (the paper) or ``'log'``.
+    :param rul_cap: the RUL reported for an episode that does no damage at all.
+    """
+
+    method: str = 'ours'
+    task: str = 'object_moving'
+    tool: str = 'tool1'
+    seed: int = 0
+    batch_size: int = 32
+    gamma: float = 0.99
+    gamma_b: Optional[float] = None
+    learning_starts: int = 200
+    buffer_size: int = 100_000
+    arn_mode: str = 'linear'
+    rul_cap: float = 1e12
+    sac_kwargs: Dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError('method must be one of %s, got %r' % (METHODS, self.method))
+        if self.task not in TASKS:
+            raise ValueError('task must be one of %s, got %r' % (TASKS, self.task))
+
+    @property
+    def decay(self) -> float:
+        """Return gamma_b: as given, else 0.95 (Object-Moving) or 0.9 (Door-Opening)."""
+        if self.gamma_b is not None:
+            return float(self.gamma_b)
+        return 0.9 if self.task == 'door_opening' else 0.95
+
+
+def buffer_kwargs(config: TrainConfig) -> Dict:
+    """Return the replay_buffer_kwargs of a method."""
+    life = {'ours': 'arn', 'torque': 'arn', 'static': 'static', 'baseline': 'none'}
+    return {'gamma_b': config.decay, 'life_reward': life[config.method],
+            'value_key': 'torque' if config.method == 'torque' else 'rul',
+            'arn': ArnConfig(mode=config.arn_mode, invert=config.method == 'torque')}
+
+
+def fea_estimator(model, cap: float = 1e12) -> Callable:
+    """Return estimator(history) -> RUL with the FEA's default pipeline, capped at ``cap``."""
+    from lifespan_fea.rul import estimate_rul
+
+    def estimate(history) -> float:
+        rul = estimate_rul(model, history).rul
+        return float(min(rul, cap)) if not math.isnan(rul) else rul
+    return estimate
+
+
+def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None):
+    """Build the wrapped task env of a run."""
+    from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
+    from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
+    if config.task == 'object_moving':
+        env = ObjectMovingEnv(ObjectMovingConfig(tool=config.tool))
+    else:
+        env = DoorOpeningEnv(DoorOpeningConfig(tool=config.tool))
+    return LifespanInfo(env, estimator, log)
+
+
+def make_sac(config: TrainConfig, env):
+    """SB3 SAC with the lifespan replay buffer of the run's method."""
+    from stable_baselines3 import SAC
+    kwargs = {'batch_size': config.batch_size, 'gamma': config.gamma,
+              'learning_starts': config.learning_starts, 'buffer_size': config.buffer_size,
+              'seed': config.seed, 'replay_buffer_class': LifespanReplayBuffer,
+              'replay_buffer_kwargs': buffer_kwargs(config), 'verbose': 0}
+    kwargs.update(config.sac_kwargs)
+    return SAC('MlpPolicy', env, **kwargs)
+
+
+class EpisodeLog:
+    """One row per finished episode: episode, steps so far, success, RUL, torque, bounds."""
+
+    def __init__(self):
+        self.rows = []
+
+    def record(self, info: Dict, num_timesteps: int, buffer: LifespanReplayBuffer) -> None:
+        """Record one ended episode from its terminal ``info``."""
+        norm = buffer.normalizer
+        self.rows.append({
+            'episode': int(info.get('episode_id', len(self.rows))), 'timesteps': num_timesteps,
+            'success': bool(info.get('task_success', False)),
+            'rul': float(info.get('rul', np.nan)), 'torque': float(info.get('torque', np.nan)),
+            'arn_lower': np.nan if norm.lower is None else float(norm.lower),
+            'arn_upper': np.nan if norm.upper is None else float(norm.upper)})
+
+
+def train(config: TrainConfig, total_timesteps: int, model=None, log=None):
+    """
+    Train one run in-process; return ``(sac, episode_rows)``.
+
+    :param model: the tool's prepared :class:`lifespan_fea.rul.ToolModel` (built with the
+        default pipeline if None).
+    """
+    from lifespan_fea.rul import ToolModel
+    from stable_baselines3.common.callbacks import BaseCallback
+    if model is None:
+        from lifespan_fea.service import default_cache_dir
+        model = ToolModel.from_id(config.tool, cache_dir=default_cache_dir())
+    # Every method records the RUL (for evaluation and the curves); only the buffer of
+    # 'ours' and 'static' turns it into a reward.
+    env = make_env(config, fea_estimator(model, config.rul_cap), log)
+    sac = make_sac(config, env)
+    rows = EpisodeLog()
+
+    class Recorder(BaseCallback):
+        def _on_step(self) -> bool:
+            for info, done in zip(self.locals['infos'], self.locals['dones']):
+                if done:
+                    rows.record(info, self.num_timesteps, self.model.replay_buffer)
+            return True
+    sac.learn(total_timesteps=total_timesteps, callback=Recorder())
+    return sac, rows.rows

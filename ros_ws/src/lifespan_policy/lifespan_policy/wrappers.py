@@ -1,0 +1,91 @@
+"""
+The gymnasium wrapper that puts an episode's tool life into its terminal ``info``.
+
+In SB3 the terminal transition is stored (``replay_buffer.add``) after the env's ``step``
+returns, so the end of ``step`` is one clean place for the FEA call: the wrapper collects
+the episode's loads, asks its estimator for the RUL when the episode ends, and puts it in
+``info['rul']`` for :class:`~lifespan_policy.buffer.LifespanReplayBuffer`. It also puts
+the episode's flange torque (``info['torque']``: the mean over the steps of |tau|, the
+norm of the step's median flange torque, N m) for the torque baseline.
+
+Bad data never reaches the buffer: a non-finite observation, reward or wrench ends the
+episode at once (truncated), the last finite observation is returned with a zero reward,
+and ``info['bad_data']`` says what and in which episode. An estimator that fails (the
+FEA refused the history) gives ``rul = nan`` and ``info['rul_error']``: the buffer counts
+the episode and gives it no life reward.
+"""
+
+import math
+from typing import Callable, Optional
+
+import gymnasium as gym
+import numpy as np
+
+#: estimator(history) -> RUL; raises ValueError when the history cannot be evaluated.
+Estimator = Callable[[object], float]
+
+
+class LifespanInfo(gym.Wrapper):
+    """
+    Adds ``rul``, ``torque`` and the episode id to the terminal ``info`` of a task env.
+
+    :param env: a :class:`lifespan_sim.base.ToolTaskEnv` (``load_history()``, ``info``
+        with ``ee_wrench`` and ``task_success``).
+    :param estimator: the RUL of one episode's load history, or None (no RUL: baseline).
+    :param log: called with a message for every bad-data event (default: nothing).
+    """
+
+    def __init__(self, env: gym.Env, estimator: Optional[Estimator] = None, log=None):
+        super().__init__(env)
+        self.estimator = estimator
+        self.log = log or (lambda message: None)
+        self.episode = -1
+        self.bad_data_events = 0
+        self.rul_failures = 0
+        self._torques = []
+        self._last_obs = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.episode += 1
+        self._torques = []
+        self._last_obs = obs
+        info['episode_id'] = self.episode
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        wrench = np.asarray(info.get('ee_wrench', np.zeros(6)), dtype=float)
+        bad = [name for name, v in (('observation', obs), ('reward', reward),
+                                    ('wrench', wrench)) if not np.all(np.isfinite(v))]
+        if bad:
+            self.bad_data_events += 1
+            message = 'episode %d: non-finite %s; the episode ends here, nothing stored' % (
+                self.episode, ', '.join(bad))
+            self.log(message)
+            return self._last_obs, 0.0, False, True, {'bad_data': message,
+                                                      'episode_id': self.episode,
+                                                      'task_success': False}
+        self._last_obs = obs
+        self._torques.append(float(np.linalg.norm(wrench[3:6])))
+        info['episode_id'] = self.episode
+        if terminated or truncated:
+            info['torque'] = float(np.mean(self._torques))
+            info['rul'] = self._rul(info)
+        return obs, reward, terminated, truncated, info
+
+    def _rul(self, info) -> float:
+        if self.estimator is None:
+            return math.nan
+        try:
+            rul = float(self.estimator(self.env.unwrapped.load_history()))
+        except ValueError as exc:               # HistoryError, FeaError: counted
+            self.rul_failures += 1
+            info['rul_error'] = str(exc)
+            self.log('episode %d: no RUL: %s' % (self.episode, exc))
+            return math.nan
+        if not math.isfinite(rul):
+            self.rul_failures += 1
+            info['rul_error'] = 'the estimate is not finite (%r)' % rul
+            return math.nan
+        return rul

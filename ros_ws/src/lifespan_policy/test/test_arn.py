@@ -1,0 +1,145 @@
+"""ARN and the lifespan replay buffer against numbers worked by hand."""
+
+import math
+
+import gymnasium as gym
+from lifespan_policy.arn import AdaptiveRewardNormalizer, ArnConfig
+from lifespan_policy.buffer import LifespanReplayBuffer
+import numpy as np
+import pytest
+
+
+def test_percentile_bounds_and_ema_worked_by_hand():
+    # beta = 25 on [1, 2, 3, 4, 5]: numpy's linear percentiles are 2 and 4.
+    arn = AdaptiveRewardNormalizer(ArnConfig(capacity=5, beta=25.0, alpha_s=0.5))
+    for v in (1.0, 2.0, 3.0, 4.0, 5.0):
+        arn.update(v)
+    # Sequence: after [1]: (1, 1). [1,2]: P25 = 1.25, P75 = 1.75 -> 0.5 each way:
+    # (1.125, 1.375). [1,2,3]: (1.5, 2.5) -> (1.3125, 1.9375). [1..4]: (1.75, 3.25) ->
+    # (1.53125, 2.59375). [1..5]: (2, 4) -> (1.765625, 3.296875).
+    assert arn.lower == pytest.approx(1.765625) and arn.upper == pytest.approx(3.296875)
+    r = arn.normalize([1.765625, 3.296875, 5.0])
+    assert r == pytest.approx([0.0, 1.0, (5.0 - 1.765625) / (3.296875 - 1.765625)])
+    assert r[2] > 1.0                                  # the paper's form is unclipped
+    arn.update(100.0)                                  # the buffer holds the last 5 only
+    assert list(arn.history) == [2.0, 3.0, 4.0, 5.0, 100.0]
+
+
+def test_first_update_takes_the_raw_bounds_and_none_means_zero():
+    arn = AdaptiveRewardNormalizer()
+    assert arn.normalize([1e6]).tolist() == [0.0]      # no bounds yet
+    arn.update(1e6)
+    assert (arn.lower, arn.upper) == (1e6, 1e6)
+    assert arn.normalize([1e6]).tolist() == [0.0]      # coinciding bounds
+    with pytest.raises(ValueError):
+        arn.update(math.nan)
+
+
+def test_log_mode_clips_and_invert_serves_the_torque_baseline():
+    arn = AdaptiveRewardNormalizer(ArnConfig(mode='log', beta=0.0, alpha_s=1.0))
+    for v in (1e3, 1e5):
+        arn.update(v)
+    assert (arn.lower, arn.upper) == (3.0, 5.0)
+    assert arn.normalize([1e4, 1e7, 10.0, -3.0]) == pytest.approx([0.5, 1.0, 0.0, 0.0])
+    torque = AdaptiveRewardNormalizer(ArnConfig(invert=True, beta=0.0, alpha_s=1.0))
+    for v in (1.0, 3.0):
+        torque.update(v)
+    assert torque.normalize([1.0, 2.0, 3.0]) == pytest.approx([1.0, 0.5, 0.0])
+
+
+def test_state_dict_round_trip_and_frozen_evaluation():
+    arn = AdaptiveRewardNormalizer()
+    for v in (1.0, 5.0, 9.0):
+        arn.update(v)
+    other = AdaptiveRewardNormalizer()
+    other.load_state_dict(arn.state_dict())
+    assert other.normalize([4.0]) == arn.normalize([4.0])
+    other.training = False
+    other.update(1e9)
+    assert other.upper == arn.upper
+    with pytest.raises(ValueError):
+        AdaptiveRewardNormalizer(ArnConfig(mode='log')).load_state_dict(arn.state_dict())
+
+
+def _buffer(size=16, **kwargs):
+    obs = gym.spaces.Box(-1, 1, (2,), np.float32)
+    act = gym.spaces.Box(-1, 1, (1,), np.float32)
+    kwargs.setdefault('arn', ArnConfig(beta=0.0, alpha_s=1.0))
+    return LifespanReplayBuffer(size, obs, act, device='cpu', **kwargs)
+
+
+def _episode(buf, n, reward=-1.0, **end_info):
+    for t in range(n):
+        done = t == n - 1
+        info = dict(end_info) if done else {}
+        buf.add(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 1)), np.array([reward]),
+                np.array([done]), [info])
+
+
+def _rewards(buf, inds):
+    return buf._get_samples(np.asarray(inds)).rewards.numpy().ravel()
+
+
+def test_relabelled_rewards_credit_weights_and_success_gating():
+    buf = _buffer(gamma_b=0.5)
+    _episode(buf, 3, rul=10.0, task_success=True)       # bounds (10, 10): R_life 0
+    _episode(buf, 2, rul=30.0, task_success=True)       # bounds (10, 30)
+    _episode(buf, 2, rul=20.0, task_success=False)      # failed: no life reward, no update
+    _episode(buf, 2)                                     # still running: 1 of 2 added
+    buf.add(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 1)), np.array([-1.0]),
+            np.array([False]), [{}])
+    # Bounds from successful episodes only, as the paper: (10, 30) after a full update
+    # with alpha_s = 1 and beta = 0.
+    assert (buf.normalizer.lower, buf.normalizer.upper) == (10.0, 30.0)
+    r = _rewards(buf, range(10))
+    # Episode 0 (RUL 10 -> 0): -1 everywhere. Episode 1 (RUL 30 -> 1): T = 1, so the
+    # weights are 0.5^(1-0) and 0.5^0.
+    assert r[:3] == pytest.approx([-1, -1, -1])
+    assert r[3:5] == pytest.approx([-1 + 0.5, -1 + 1.0])
+    assert r[5:7] == pytest.approx([-1, -1])                    # not successful
+    assert r[7:10] == pytest.approx([-1, -1, -1])               # running: nothing yet
+
+
+def test_the_sampled_reward_follows_the_current_bounds():
+    buf = _buffer(gamma_b=1.0)
+    _episode(buf, 1, rul=10.0, task_success=True)
+    _episode(buf, 1, rul=20.0, task_success=True)                # bounds (10, 20)
+    before = _rewards(buf, [1])[0]                               # (20-10)/(20-10) = 1
+    _episode(buf, 1, rul=40.0, task_success=True)                # bounds (10, 40)
+    after = _rewards(buf, [1])[0]                                # (20-10)/30
+    assert before == pytest.approx(-1 + 1.0) and after == pytest.approx(-1 + 1 / 3)
+
+
+def test_wrap_around_keeps_the_right_episode_links():
+    buf = _buffer(size=5, gamma_b=1.0)
+    _episode(buf, 3, rul=10.0, task_success=True)
+    _episode(buf, 3, rul=30.0, task_success=True)   # wraps: slot 0 now belongs to episode 1
+    assert buf.full and buf.pos == 1
+    assert buf.episodes[:, 0].tolist() == [1, 0, 0, 1, 1]
+    # Episode 0 keeps slots 1-2 with its own link; slot 0 is episode 1's last step.
+    r = _rewards(buf, [0, 1, 2, 3, 4])
+    assert r == pytest.approx([-1 + 1, -1 + 0, -1 + 0, -1 + 1, -1 + 1])
+    for _ in range(10):                             # many more episodes: old links die
+        _episode(buf, 1, rul=20.0, task_success=True)
+    assert set(buf.episodes[:, 0].tolist()).isdisjoint({0, 1})
+
+
+def test_missing_or_nan_values_are_counted_not_rewarded():
+    buf = _buffer(gamma_b=1.0)
+    _episode(buf, 1, rul=10.0, task_success=True)
+    _episode(buf, 1, rul=30.0, task_success=True)
+    _episode(buf, 2, rul=math.nan, task_success=True, rul_error='contact off the tool')
+    _episode(buf, 1, task_success=True)
+    assert buf.failed_values == 2 and buf.episodes_ended == 4
+    assert _rewards(buf, [2, 3, 4]) == pytest.approx([-1, -1, -1])
+
+
+def test_static_and_baseline_rewards():
+    static = _buffer(gamma_b=0.5, life_reward='static')
+    _episode(static, 2, rul=4.0, task_success=True)
+    assert _rewards(static, [0, 1]) == pytest.approx([-1 + 0.5 * 0.75, -1 + 0.75])
+    base = _buffer(life_reward='none')
+    _episode(base, 2, rul=4.0, task_success=True)
+    assert _rewards(base, [0, 1]) == pytest.approx([-1, -1])
+    with pytest.raises(ValueError):
+        _buffer(life_reward='bonus')

@@ -1,0 +1,41 @@
+"""A tiny in-process training run of each method: SB3 SAC, the real env, the real FEA."""
+
+from lifespan_fea.rul import ToolModel
+from lifespan_policy.train import METHODS, train, TrainConfig
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope='module')
+def tool1(tmp_path_factory):
+    return ToolModel.from_id('tool1', cache_dir=tmp_path_factory.mktemp('fea'))
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_a_short_run_trains_and_records_every_episode(method, tool1):
+    config = TrainConfig(method=method, learning_starts=20, buffer_size=1000,
+                         sac_kwargs={'train_freq': 4})
+    sac, rows = train(config, total_timesteps=60, model=tool1)
+    buf = sac.replay_buffer
+    assert len(rows) >= 2 and buf.episodes_ended == len(rows)
+    assert all(np.isfinite(r['rul']) and r['rul'] > 0 for r in rows), rows
+    assert all(np.isfinite(r['torque']) for r in rows)
+    assert sac.num_timesteps == 60 and buf.size() == 60
+    assert buf.life_reward == {'ours': 'arn', 'torque': 'arn', 'static': 'static',
+                               'baseline': 'none'}[method]
+    # The buffer's value is the method's: ARN over RULs for ours, over torques for torque.
+    successes = [r for r in rows if r['success']]
+    if method in ('ours', 'torque'):
+        assert buf.normalizer.updates == len(successes)
+    # A sampled batch is finite (the life reward never puts NaN into training).
+    batch = buf.sample(32)
+    assert np.all(np.isfinite(batch.rewards.numpy()))
+
+
+def test_unknown_method_or_task_is_refused():
+    with pytest.raises(ValueError, match='method'):
+        TrainConfig(method='greedy')
+    with pytest.raises(ValueError, match='task'):
+        TrainConfig(task='juggling')
+    assert TrainConfig(task='door_opening').decay == 0.9
+    assert TrainConfig().decay == 0.95
