@@ -1,0 +1,115 @@
+"""
+``lifespan-train``: a resumable in-process training run with checkpoints and a CSV log.
+
+Every ``--checkpoint-every`` episodes (and at the end) the run is checkpointed to
+``OUT/checkpoint.zip`` (:mod:`lifespan_policy.checkpoint`, atomic) and the episode log to
+``OUT/episodes.csv`` (atomic too). ``--resume`` continues from the checkpoint: no episode
+is lost or repeated, because the log is the one saved with the checkpoint and the
+episode ids continue from it; the episodes after the last checkpoint of a killed run are
+run again. Progress and an ETA go to standard error.
+"""
+
+import argparse
+import csv
+import io
+import pathlib
+import sys
+import time
+from typing import List
+
+from lifespan_policy import checkpoint
+from lifespan_policy.train import fea_estimator, make_env, make_sac, METHODS, TASKS, TrainConfig
+from lifespan_tools.atomic import atomic_write
+
+FIELDS = ('episode', 'timesteps', 'success', 'rul', 'torque', 'arn_lower', 'arn_upper')
+
+
+def write_csv(path: pathlib.Path, rows: List[dict]) -> None:
+    """Write the episode log atomically."""
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(path, out.getvalue())
+
+
+def run(config: TrainConfig, total_timesteps: int, out_dir, checkpoint_every: int = 25,
+        resume: bool = False, model=None, progress=sys.stderr):
+    """Train (or resume) to ``total_timesteps``; return ``(sac, rows)``."""
+    from lifespan_fea.rul import ToolModel
+    from lifespan_policy.train import EpisodeLog
+    from stable_baselines3.common.callbacks import BaseCallback
+    if checkpoint_every < 1:
+        raise ValueError('checkpoint_every must be >= 1')
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt, log_path = out / 'checkpoint.zip', out / 'episodes.csv'
+    if model is None:
+        from lifespan_fea.service import default_cache_dir
+        model = ToolModel.from_id(config.tool, cache_dir=default_cache_dir())
+    env = make_env(config, fea_estimator(model, config.rul_cap))
+    log = EpisodeLog()
+    if resume and ckpt.exists():
+        sac, log.rows = checkpoint.restore(ckpt, env)
+        print('resumed at %d timesteps, episode %d' % (sac.num_timesteps, len(log.rows)),
+              file=progress)
+    else:
+        sac = make_sac(config, env)
+    start, t0 = sac.num_timesteps, time.time()
+    saved = {'episodes': len(log.rows)}
+
+    class Callback(BaseCallback):
+        def _on_step(self) -> bool:
+            for info, done in zip(self.locals['infos'], self.locals['dones']):
+                if done:
+                    log.record(info, self.num_timesteps, self.model.replay_buffer)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            # Here the terminal transition is stored: an episode boundary.
+            if len(log.rows) - saved['episodes'] >= checkpoint_every:
+                checkpoint.save(ckpt, self.model, env, log.rows)
+                write_csv(log_path, log.rows)
+                saved['episodes'] = len(log.rows)
+                done = self.num_timesteps - start
+                rate = done / max(time.time() - t0, 1e-9)
+                print('episode %d, %d/%d timesteps, %.0f steps/s, ETA %.0f s' % (
+                    len(log.rows), self.num_timesteps, total_timesteps, rate,
+                    (total_timesteps - self.num_timesteps) / max(rate, 1e-9)), file=progress)
+
+    remaining = total_timesteps - sac.num_timesteps
+    if remaining > 0:
+        sac.learn(total_timesteps=remaining, callback=Callback(), reset_num_timesteps=False)
+    checkpoint.save(ckpt, sac, env, log.rows)
+    write_csv(log_path, log.rows)
+    return sac, log.rows
+
+
+def main(argv=None) -> int:
+    """Command-line entry (``lifespan-train``)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--method', choices=METHODS, default='ours')
+    parser.add_argument('--task', choices=TASKS, default='object_moving')
+    parser.add_argument('--tool', default='tool1')
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--timesteps', type=int, default=15_000)
+    parser.add_argument('--learning-starts', type=int, default=200)
+    parser.add_argument('--arn-mode', choices=('linear', 'log'), default='linear')
+    parser.add_argument('--checkpoint-every', type=int, default=25, help='episodes')
+    parser.add_argument('--out', required=True, help='run folder')
+    parser.add_argument('--resume', action='store_true')
+    args = parser.parse_args(argv)
+    import torch
+    torch.set_num_threads(1)
+    config = TrainConfig(method=args.method, task=args.task, tool=args.tool, seed=args.seed,
+                         learning_starts=args.learning_starts, arn_mode=args.arn_mode)
+    try:
+        run(config, args.timesteps, args.out, args.checkpoint_every, args.resume)
+    except checkpoint.CheckpointError as exc:
+        print('lifespan-train: %s' % exc, file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
