@@ -44,6 +44,7 @@ def test_the_atomic_write_helper_survives_sigkill(tmp_path):
     for _ in range(40):
         kill_mid_write(['atomic', target], rng, (0.0, 0.15))
         mid_write += bool(strays(target))
+        assert target.exists()
         if target.exists():
             header, body = target.read_bytes().split(b'\n', 1)
             length, digest = header.split()

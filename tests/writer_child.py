@@ -1,8 +1,9 @@
 """
 A writer that never stops, to be killed mid-write by tests/test_atomic_writes.py.
 
-Usage: python writer_child.py MODE TARGET [CACHE_DIR]. It prints ``ready`` once set up,
-then writes TARGET again and again until it is killed:
+Usage: python writer_child.py MODE TARGET [CACHE_DIR]. It writes TARGET once, prints
+``ready``, then writes it again and again until it is killed (so the kill always meets a
+complete earlier version, however slow the machine):
 
 - ``atomic``: :func:`lifespan_tools.atomic.atomic_write` of 4 MB payloads, each one
   self-checking (a header with its length and SHA-256);
@@ -11,6 +12,7 @@ then writes TARGET again and again until it is killed:
 """
 
 import hashlib
+import itertools
 import os
 import sys
 
@@ -19,13 +21,12 @@ def main() -> None:
     mode, target = sys.argv[1], sys.argv[2]
     if mode == 'atomic':
         from lifespan_tools.atomic import atomic_write
-        print('ready', flush=True)
-        i = 0
-        while True:
+        for i in itertools.count():
             body = os.urandom(16) * (4 << 16)
             header = b'%d %s\n' % (len(body), hashlib.sha256(body).hexdigest().encode())
             atomic_write(target, header + body)
-            i += 1
+            if i == 0:
+                print('ready', flush=True)
     from lifespan_fea.bench import sliding_history
     from lifespan_fea.ledger import DamageLedger
     from lifespan_fea.rul import ToolModel
@@ -33,9 +34,11 @@ def main() -> None:
     if mode == 'ledger':
         ledger = DamageLedger(target, model)
         history = sliding_history(60, 0.6)
+        ledger.record(history)
         print('ready', flush=True)
         while True:
             ledger.record(history)
+    model.basis.save(target)
     print('ready', flush=True)
     while True:
         model.basis.save(target)
