@@ -3,20 +3,17 @@ Cutoff sweep of the load conditioning (the table in the lifespan_fea README).
 
 For each scripted strategy of a tool (seed 0), the median log10 D of one episode at
 240 Hz physics and its change at 960 Hz, for low-pass cutoffs from 0.5 to 10 Hz.
-Run: env/run.sh python scripts/cutoff_sweep.py [TOOL]  (about 1 min)
+Run: env/run.sh python scripts/cutoff_sweep.py [TOOL]  (about 15 s with a warm FEA cache)
 """
 
 import sys
 
-from lifespan_bringup_py.strategies import face_offsets
 from lifespan_fea.conditioning import ConditioningConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
 from lifespan_fea.service import default_cache_dir
-from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
-from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
-from lifespan_sim.scripted import DOOR_STRATEGIES, push_at_offset, run_actions
 from lifespan_tools.tool import load_tool
 import numpy as np
+from rul_convergence import make_env, strategies
 
 CUTOFFS_HZ = (0.5, 1.0, 2.0, 3.0, 5.0, 10.0)
 
@@ -28,16 +25,9 @@ def main() -> None:
                            cache_dir=default_cache_dir()) for c in CUTOFFS_HZ}
     histories = {}
     for hz in (240.0, 960.0):
-        env = ObjectMovingEnv(ObjectMovingConfig(tool=tool_id, physics_hz=hz))
-        for fraction, u in face_offsets(tool).items():
-            push_at_offset(env, u, seed=0)
-            histories[('push %+.1f' % fraction, hz)] = env.load_history()
-        env.close()
-        if tool_id in ('tool1', 'tool2', 'tool3'):
-            env = DoorOpeningEnv(DoorOpeningConfig(tool=tool_id, physics_hz=hz))
-            for name, actions in DOOR_STRATEGIES.items():
-                run_actions(env, actions, seed=0)
-                histories[(name, hz)] = env.load_history()
+        for task, name, run in strategies(tool_id):
+            env = make_env(task, tool_id, hz)
+            histories[(name, hz)] = run(env, 0)
             env.close()
     print('%s: log10 D at 240 Hz (change at 960 Hz), per cutoff' % tool_id)
     print('%-32s' % 'strategy' + ''.join('%15s' % ('%g Hz' % c) for c in CUTOFFS_HZ))

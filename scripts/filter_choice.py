@@ -6,18 +6,15 @@ series is low-passed at the same -3 dB cutoff by the Gaussian of the conditionin
 a 4th-order Butterworth run forward and backward (``scipy.signal.filtfilt``, zero phase)
 at the physics rate, zero-padded, then read on the same 200 Hz grid. Printed: the peak
 stress and the damage of each, and their ratios. Run: env/run.sh python
-scripts/filter_choice.py  (about 20 s)
+scripts/filter_choice.py  (about 5 s with a warm FEA cache)
 """
 
-from lifespan_bringup_py.strategies import face_offsets
 from lifespan_fea.conditioning import condition_series
 from lifespan_fea.damage import element_damage
 from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_fea.service import default_cache_dir
-from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
-from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
-from lifespan_sim.scripted import DOOR_STRATEGIES, push_at_offset, run_actions
 import numpy as np
+from rul_convergence import make_env, strategies
 from scipy.signal import butter, filtfilt
 
 
@@ -26,16 +23,10 @@ def main() -> None:
     cfg = model.config.conditioning
     cutoff = model.cutoff_hz
     histories = {}
-    env = ObjectMovingEnv(ObjectMovingConfig(tool='tool1'))
-    for fraction, u in face_offsets(model.tool).items():
-        push_at_offset(env, u, seed=0)
-        histories['push %+.1f' % fraction] = env.load_history()
-    env.close()
-    env = DoorOpeningEnv(DoorOpeningConfig(tool='tool1'))
-    for name, actions in DOOR_STRATEGIES.items():
-        run_actions(env, actions, seed=0)
-        histories[name] = env.load_history()
-    env.close()
+    for task, name, run in strategies('tool1'):
+        env = make_env(task, 'tool1', 240.0)
+        histories[name] = run(env, 0)
+        env.close()
     # filtfilt squares the magnitude response: design for -3 dB of the pair at the cutoff.
     fs = 1.0 / float(np.median(np.diff(next(iter(histories.values())).time)))
     b, a = butter(4, cutoff / (0.5 * fs) / 1.0905)

@@ -8,7 +8,7 @@ would be below 0.05; and whether the best and the worst strategy differ by at le
 pooled within-strategy standard deviations (the acceptance of the load-conditioning
 issue).
 
-Run: env/run.sh python scripts/rul_signal_noise.py [--seeds 20]  (about 8 min, one core)
+Run: env/run.sh python scripts/rul_signal_noise.py [--seeds 20]  (about 5 min, one core)
 """
 
 import argparse

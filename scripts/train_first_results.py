@@ -12,12 +12,12 @@ Run: env/run.sh python scripts/train_first_results.py --method ours --seed 0 \
 """
 
 import argparse
-import csv
 import json
 import pathlib
 
 from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_fea.service import default_cache_dir
+from lifespan_policy.runner import write_csv
 from lifespan_policy.train import make_env, METHODS, train, TrainConfig
 import numpy as np
 import torch
@@ -66,10 +66,7 @@ def main() -> None:
     config = TrainConfig(method=args.method, tool=args.tool, seed=args.seed,
                          arn_mode=args.arn_mode)
     sac, rows = train(config, args.timesteps, model=model)
-    with open(str(out) + '_episodes.csv', 'w', newline='') as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_csv(pathlib.Path(str(out) + '_episodes.csv'), rows)
     result = evaluate(sac, config, model, args.trials)
     result.update(method=args.method, tool=args.tool, seed=args.seed,
                   timesteps=args.timesteps, episodes=len(rows),

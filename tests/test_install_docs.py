@@ -8,11 +8,11 @@ of them. A module missing from :data:`PROVIDERS` fails the test too, so a new de
 cannot slip in unnoticed.
 """
 
-import ast
 import re
 import sys
 
 from project_paths import ROOT, SRC
+from test_architecture import imports_of
 
 #: import name -> ('pip', distribution) or ('rosdep', key)
 PROVIDERS = {
@@ -40,11 +40,7 @@ def imported_modules():
     files += [p for p in SRC.rglob('*.py') if p.name != 'setup.py']
     found = set(RUN_AS_MODULES)
     for path in files:
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.Import):
-                found |= {a.name.split('.')[0] for a in node.names}
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                found.add(node.module.split('.')[0])
+        found |= {module for _, module in imports_of(path)}
     return {m for m in found if m not in sys.stdlib_module_names} - PROJECT - LOCAL
 
 

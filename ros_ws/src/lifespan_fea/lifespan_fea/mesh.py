@@ -90,34 +90,32 @@ class Mesh:
     boundary_edges: np.ndarray
     stress_at_outline: bool = True
 
+    def _outline_edges(self):
+        """Return (elements with an outline edge, the corner each such edge starts at)."""
+        if not self.stress_at_outline or len(self.boundary_edges) == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        on_outline = np.isin(self.elements[:, 3:], self.boundary_edges[:, 2])
+        rows = np.nonzero(on_outline.any(axis=1))[0]
+        return rows, np.argmax(on_outline[rows], axis=1)    # edge k: corner k to k + 1
+
     @property
     def stress_lam(self) -> np.ndarray:
         """Return the area coordinates (E, 3) of each element's stress point."""
         lam = np.full((self.n_elements, 3), 1.0 / 3.0)
-        if not self.stress_at_outline or len(self.boundary_edges) == 0:
-            return lam
-        on_outline = np.isin(self.elements[:, 3:], self.boundary_edges[:, 2])
-        has = on_outline.any(axis=1)
-        first = np.argmax(on_outline, axis=1)[has]
-        lam[has] = 0.0
-        rows = np.nonzero(has)[0]
-        lam[rows, first] = 0.5                  # edge k runs from corner k ...
-        lam[rows, (first + 1) % 3] = 0.5        # ... to corner k + 1
+        rows, first = self._outline_edges()
+        lam[rows] = 0.0
+        lam[rows, first] = 0.5
+        lam[rows, (first + 1) % 3] = 0.5
         return lam
 
     @property
     def outline_tangent(self) -> np.ndarray:
         """Return (E, 2) unit tangents of the elements' outline edges (NaN for none)."""
         out = np.full((self.n_elements, 2), np.nan)
-        if not self.stress_at_outline or len(self.boundary_edges) == 0:
-            return out
-        on_outline = np.isin(self.elements[:, 3:], self.boundary_edges[:, 2])
-        has = on_outline.any(axis=1)
-        first = np.argmax(on_outline, axis=1)[has]
-        rows = np.nonzero(has)[0]
+        rows, first = self._outline_edges()
         corners = self.elements[rows, :3]
-        d = self.nodes[corners[np.arange(len(rows)), (first + 1) % 3]] \
-            - self.nodes[corners[np.arange(len(rows)), first]]
+        k = np.arange(len(rows))
+        d = self.nodes[corners[k, (first + 1) % 3]] - self.nodes[corners[k, first]]
         out[rows] = d / np.linalg.norm(d, axis=1)[:, None]
         return out
 

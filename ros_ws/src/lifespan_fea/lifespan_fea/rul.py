@@ -114,7 +114,14 @@ class ToolModel:
         return cls(load_tool(tool), config, cache_dir)
 
     def prepare(self) -> None:
-        """Load the outline responses from the cache, or compute and cache them."""
+        """
+        Load the outline responses from the cache, or compute and cache them.
+
+        The natural frequencies (the conditioning's cutoff limit) are computed here too, at
+        preparation rather than at the first estimate.
+        """
+        if not self.config.conditioning.raw:
+            self.frequencies_hz
         if self.cache_path is not None and self.basis.load(self.cache_path):
             self.loaded_from_cache = True
             return

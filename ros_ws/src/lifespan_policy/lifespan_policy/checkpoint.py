@@ -99,17 +99,16 @@ def read(path) -> Dict[str, bytes]:
     return members
 
 
-def restore(path, env_wrapper, sac_cls=None):
+def restore(path, env_wrapper):
     """
     Load a verified checkpoint into a new SAC on ``env_wrapper``: ``(sac, rows)``.
 
     The run continues with the next episode id and the saved random streams; the env
     starts a new episode (checkpoints are taken at episode boundaries).
     """
+    from stable_baselines3 import SAC
     members = read(path)
-    if sac_cls is None:
-        from stable_baselines3 import SAC as sac_cls
-    sac = sac_cls.load(io.BytesIO(members['model.zip']), env=env_wrapper)
+    sac = SAC.load(io.BytesIO(members['model.zip']), env=env_wrapper)
     sac.replay_buffer = pickle.loads(members['replay_buffer.pkl'])
     sac.replay_buffer.device = sac.device
     state = json.loads(members['state.json'])

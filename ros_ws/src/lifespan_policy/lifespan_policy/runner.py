@@ -18,7 +18,8 @@ import time
 from typing import List
 
 from lifespan_policy import checkpoint
-from lifespan_policy.train import fea_estimator, make_env, make_sac, METHODS, TASKS, TrainConfig
+from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METHODS, TASKS,
+                                   TrainConfig)
 from lifespan_tools.atomic import atomic_write
 
 FIELDS = ('episode', 'timesteps', 'success', 'rul', 'torque', 'arn_lower', 'arn_upper')
@@ -36,53 +37,42 @@ def write_csv(path: pathlib.Path, rows: List[dict]) -> None:
 def run(config: TrainConfig, total_timesteps: int, out_dir, checkpoint_every: int = 25,
         resume: bool = False, model=None, progress=sys.stderr):
     """Train (or resume) to ``total_timesteps``; return ``(sac, rows)``."""
-    from lifespan_fea.rul import ToolModel
-    from lifespan_policy.train import EpisodeLog
-    from stable_baselines3.common.callbacks import BaseCallback
     if checkpoint_every < 1:
         raise ValueError('checkpoint_every must be >= 1')
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ckpt, log_path = out / 'checkpoint.zip', out / 'episodes.csv'
-    if model is None:
-        from lifespan_fea.service import default_cache_dir
-        model = ToolModel.from_id(config.tool, cache_dir=default_cache_dir())
-    env = make_env(config, fea_estimator(model, config.rul_cap))
-    log = EpisodeLog()
+    env = make_run_env(config, model)
     if resume and ckpt.exists():
-        sac, log.rows = checkpoint.restore(ckpt, env)
-        print('resumed at %d timesteps, episode %d' % (sac.num_timesteps, len(log.rows)),
+        sac, rows = checkpoint.restore(ckpt, env)
+        print('resumed at %d timesteps, episode %d' % (sac.num_timesteps, len(rows)),
               file=progress)
     else:
-        sac = make_sac(config, env)
+        sac, rows = make_sac(config, env), []
     start, t0 = sac.num_timesteps, time.time()
-    saved = {'episodes': len(log.rows)}
 
-    class Callback(BaseCallback):
-        def _on_step(self) -> bool:
-            for info, done in zip(self.locals['infos'], self.locals['dones']):
-                if done:
-                    log.record(info, self.num_timesteps, self.model.replay_buffer)
-            return True
+    class Checkpointing(EpisodeRecorder):
+        saved = len(rows)
 
         def _on_rollout_end(self) -> None:
             # Here the terminal transition is stored: an episode boundary.
-            if len(log.rows) - saved['episodes'] >= checkpoint_every:
-                checkpoint.save(ckpt, self.model, env, log.rows)
-                write_csv(log_path, log.rows)
-                saved['episodes'] = len(log.rows)
-                done = self.num_timesteps - start
-                rate = done / max(time.time() - t0, 1e-9)
-                print('episode %d, %d/%d timesteps, %.0f steps/s, ETA %.0f s' % (
-                    len(log.rows), self.num_timesteps, total_timesteps, rate,
-                    (total_timesteps - self.num_timesteps) / max(rate, 1e-9)), file=progress)
+            if len(self.rows) - self.saved < checkpoint_every:
+                return
+            checkpoint.save(ckpt, self.model, env, self.rows)
+            write_csv(log_path, self.rows)
+            self.saved = len(self.rows)
+            rate = (self.num_timesteps - start) / max(time.time() - t0, 1e-9)
+            print('episode %d, %d/%d timesteps, %.0f steps/s, ETA %.0f s' % (
+                len(self.rows), self.num_timesteps, total_timesteps, rate,
+                (total_timesteps - self.num_timesteps) / max(rate, 1e-9)), file=progress)
 
+    recorder = Checkpointing(rows)
     remaining = total_timesteps - sac.num_timesteps
     if remaining > 0:
-        sac.learn(total_timesteps=remaining, callback=Callback(), reset_num_timesteps=False)
-    checkpoint.save(ckpt, sac, env, log.rows)
-    write_csv(log_path, log.rows)
-    return sac, log.rows
+        sac.learn(total_timesteps=remaining, callback=recorder, reset_num_timesteps=False)
+    checkpoint.save(ckpt, sac, env, recorder.rows)
+    write_csv(log_path, recorder.rows)
+    return sac, recorder.rows
 
 
 def main(argv=None) -> int:

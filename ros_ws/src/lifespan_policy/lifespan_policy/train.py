@@ -18,12 +18,13 @@ substep one.
 
 from dataclasses import dataclass, field
 import math
-from typing import Callable, Dict, Optional
+from typing import Callable, Dict, List, Optional
 
 from lifespan_policy.arn import ArnConfig
 from lifespan_policy.buffer import LifespanReplayBuffer
 from lifespan_policy.wrappers import LifespanInfo
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
 METHODS = ('ours', 'baseline', 'static', 'torque')
 TASKS = ('object_moving', 'door_opening')
@@ -110,46 +111,53 @@ def make_sac(config: TrainConfig, env):
     return SAC('MlpPolicy', env, **kwargs)
 
 
-class EpisodeLog:
-    """One row per finished episode: episode, steps so far, success, RUL, torque, bounds."""
-
-    def __init__(self):
-        self.rows = []
-
-    def record(self, info: Dict, num_timesteps: int, buffer: LifespanReplayBuffer) -> None:
-        """Record one ended episode from its terminal ``info``."""
-        norm = buffer.normalizer
-        self.rows.append({
-            'episode': int(info.get('episode_id', len(self.rows))), 'timesteps': num_timesteps,
-            'success': bool(info.get('task_success', False)),
-            'rul': float(info.get('rul', np.nan)), 'torque': float(info.get('torque', np.nan)),
-            'arn_lower': np.nan if norm.lower is None else float(norm.lower),
-            'arn_upper': np.nan if norm.upper is None else float(norm.upper)})
-
-
-def train(config: TrainConfig, total_timesteps: int, model=None, log=None):
+class EpisodeRecorder(BaseCallback):
     """
-    Train one run in-process; return ``(sac, episode_rows)``.
+    SB3 callback: one row per finished episode, read from its terminal ``info``.
+
+    A row holds the episode id, the steps so far, success, RUL, torque and the ARN bounds.
+
+    :param rows: rows to continue (a resumed run's log).
+    """
+
+    def __init__(self, rows: Optional[List[Dict]] = None):
+        super().__init__()
+        self.rows: List[Dict] = list(rows or [])
+
+    def _on_step(self) -> bool:
+        norm = self.model.replay_buffer.normalizer
+        for info, done in zip(self.locals['infos'], self.locals['dones']):
+            if done:
+                self.rows.append({
+                    'episode': int(info.get('episode_id', len(self.rows))),
+                    'timesteps': self.num_timesteps,
+                    'success': bool(info.get('task_success', False)),
+                    'rul': float(info.get('rul', np.nan)),
+                    'torque': float(info.get('torque', np.nan)),
+                    'arn_lower': np.nan if norm.lower is None else float(norm.lower),
+                    'arn_upper': np.nan if norm.upper is None else float(norm.upper)})
+        return True
+
+
+def make_run_env(config: TrainConfig, model=None, log=None):
+    """
+    Return the wrapped env of a run, with the FEA estimator of its tool.
 
     :param model: the tool's prepared :class:`lifespan_fea.rul.ToolModel` (built with the
-        default pipeline if None).
+        default pipeline and cache if None).
     """
-    from lifespan_fea.rul import ToolModel
-    from stable_baselines3.common.callbacks import BaseCallback
     if model is None:
+        from lifespan_fea.rul import ToolModel
         from lifespan_fea.service import default_cache_dir
         model = ToolModel.from_id(config.tool, cache_dir=default_cache_dir())
     # Every method records the RUL (for evaluation and the curves); only the buffer of
     # 'ours' and 'static' turns it into a reward.
-    env = make_env(config, fea_estimator(model, config.rul_cap), log)
-    sac = make_sac(config, env)
-    rows = EpisodeLog()
+    return make_env(config, fea_estimator(model, config.rul_cap), log)
 
-    class Recorder(BaseCallback):
-        def _on_step(self) -> bool:
-            for info, done in zip(self.locals['infos'], self.locals['dones']):
-                if done:
-                    rows.record(info, self.num_timesteps, self.model.replay_buffer)
-            return True
-    sac.learn(total_timesteps=total_timesteps, callback=Recorder())
-    return sac, rows.rows
+
+def train(config: TrainConfig, total_timesteps: int, model=None, log=None):
+    """Train one run in-process (no files); return ``(sac, episode_rows)``."""
+    sac = make_sac(config, make_run_env(config, model, log))
+    recorder = EpisodeRecorder()
+    sac.learn(total_timesteps=total_timesteps, callback=recorder)
+    return sac, recorder.rows

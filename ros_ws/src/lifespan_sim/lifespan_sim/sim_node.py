@@ -84,7 +84,6 @@ class SimNode(Node):
             raise ValueError('gui=true needs a display (DISPLAY is not set)')
         self.guard = CallbackGuard(self.get_logger())
         self.sim = SimService(None, seed=int(p['seed']))
-        self.env = None
         problem = self._check_tool(p['tool']) or self._use_tool(p['tool'])
         if problem:
             self.sim.use(None, problem + '; set the tool parameter to a usable tool')
@@ -105,6 +104,11 @@ class SimNode(Node):
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
         self.get_logger().info('sim_node serving: %s with %s' % (
             task, p['tool'] if self.env is not None else 'no usable tool'))
+
+    @property
+    def env(self):
+        """Return the task environment in use (None while no usable tool is set)."""
+        return self.sim.env
 
     def _check_tool(self, tool) -> str:
         """Return '' if ``tool`` can be used by the task, else the reason (nothing built)."""
@@ -129,14 +133,12 @@ class SimNode(Node):
         except (ValueError, OSError, RuntimeError) as exc:
             return 'tool %r cannot be used: %s' % (tool, exc)
         old = self.sim.use(env)
-        self.env = env
         if old is not None:
             old.close()
         return ''
 
     def _no_env(self, reason: str) -> None:
         old = self.sim.use(None, reason + '; set the tool parameter to a usable tool')
-        self.env = None
         if old is not None:
             old.close()
 
@@ -195,7 +197,7 @@ class SimNode(Node):
         ws = WrenchStamped(wrench=response.ee_wrench)
         ws.header.stamp, ws.header.frame_id = stamp, 'flange'
         self.wrench_pub.publish(ws)
-        env = self.sim.env
+        env = self.env
         js = JointState(name=list(JOINTS),
                         position=[float(q) for q in env.robot.joint_positions()])
         js.header.stamp = stamp
@@ -221,7 +223,6 @@ class SimNode(Node):
         old = self.sim.use(None, 'the node is shutting down')
         if old is not None:
             old.close()
-        self.env = None
         return super().destroy_node()
 
 

@@ -111,10 +111,14 @@ def builtin_tool_ids() -> List[str]:
 
 def load_materials(path: pathlib.Path = MATERIALS_FILE) -> Dict[str, Material]:
     """Load a materials file (name -> Material); the shipped one by default."""
-    data = _parse(_read_text(pathlib.Path(path)), str(path))
+    return _materials(_read_text(pathlib.Path(path)), str(path))
+
+
+def _materials(text: str, source: str) -> Dict[str, Material]:
+    data = _parse(text, source)
     if not isinstance(data, dict):
-        raise ToolFileError('%s: expected a mapping of material names' % path)
-    return {name: _material(name, spec, str(path)) for name, spec in data.items()}
+        raise ToolFileError('%s: expected a mapping of material names' % source)
+    return {name: _material(name, spec, source) for name, spec in data.items()}
 
 
 def resolve_tool_path(tool: str) -> pathlib.Path:
@@ -169,8 +173,16 @@ def parse_tool(text: str, source: str = '<string>',
         raise ToolFileError('%s: thickness must be > 0, got %r' % (source, default_t))
 
     material_spec = data['material']
+    digest = hashlib.sha256(text.encode())
     if isinstance(material_spec, str):
-        materials = load_materials(materials_file)
+        # One read serves the parse and the content hash (the FEA cache key).
+        try:
+            raw = pathlib.Path(materials_file).read_bytes()
+            materials_text = raw.decode()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ToolFileError('%s: cannot read: %s' % (materials_file, exc)) from exc
+        digest.update(raw)
+        materials = _materials(materials_text, str(materials_file))
         if material_spec not in materials:
             raise ToolFileError('%s: unknown material %r (shipped: %s)'
                                 % (source, material_spec, sorted(materials)))
@@ -224,9 +236,6 @@ def parse_tool(text: str, source: str = '<string>',
                             % source)
     if clamped.area >= solid.area * (1 - 1e-9):
         raise ToolFileError('%s: the mount clamps the whole tool' % source)
-    digest = hashlib.sha256(text.encode())
-    if isinstance(material_spec, str):
-        digest.update(pathlib.Path(materials_file).read_bytes())
     return Tool(name, material, tuple(regions), tuple(cutouts), mount, source,
                 digest.hexdigest(), solid)
 
