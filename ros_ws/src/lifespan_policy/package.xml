@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>lifespan_interfaces</exec_depend>
   <exec_depend>lifespan_tools</exec_depend>
   <exec_depend>lifespan_fea</exec_depend>

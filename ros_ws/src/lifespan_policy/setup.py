@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'lifespan-train = lifespan_policy.runner:main',
+            'learner_node = lifespan_policy.learner_node:main',
         ],
     },
 )

@@ -7,7 +7,7 @@ A checkpoint is a zip of members and a manifest:
 - ``replay_buffer.pkl``: the :class:`~lifespan_policy.buffer.LifespanReplayBuffer`, with
   its episode table and the ARN normaliser;
 - ``rng.pkl``: the states of numpy's global generator (SB3 samples batches with it),
-  torch's, Python's, the env's and its action space's;
+  torch's, Python's, the env's, its action space's and the wrapper's episode seeds;
 - ``state.json``: the next episode id, the timesteps, the episode log;
 - ``manifest.json``: format, and the SHA-256 of every member.
 
@@ -54,7 +54,8 @@ def save(path, sac, wrapper, rows) -> None:
     rng = {'numpy': np.random.get_state(), 'torch': torch.get_rng_state(),
            'python': random.getstate(),
            'env': env.np_random.bit_generator.state if env._np_random is not None else None,
-           'action_space': sac.action_space.np_random.bit_generator.state}
+           'action_space': sac.action_space.np_random.bit_generator.state,
+           'episode_seeds': wrapper.episode_seeds.bit_generator.state}
     state = {'next_episode': wrapper.episode, 'num_timesteps': int(sac.num_timesteps),
              'rows': rows, 'wall_time': time.time()}
     members = {'model.zip': model.getvalue(), 'replay_buffer.pkl': buffer.getvalue(),
@@ -117,8 +118,10 @@ def restore(path, env_wrapper):
     torch.set_rng_state(rng['torch'])
     random.setstate(rng['python'])
     sac.action_space.np_random.bit_generator.state = rng['action_space']
-    if rng['env'] is not None:
+    if rng['env'] is not None and hasattr(env_wrapper.unwrapped, 'np_random'):
         env_wrapper.unwrapped.np_random.bit_generator.state = rng['env']
+    if rng.get('episode_seeds') is not None:
+        env_wrapper.episode_seeds.bit_generator.state = rng['episode_seeds']
     # SB3 re-seeded the env on load: its next reset would replay the first episode's draws.
     sac.env._reset_seeds()
     sac._last_obs = None                    # a fresh episode at the next learn()

@@ -22,7 +22,8 @@ from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METH
                                    TrainConfig)
 from lifespan_tools.atomic import atomic_write
 
-FIELDS = ('episode', 'timesteps', 'success', 'rul', 'torque', 'arn_lower', 'arn_upper')
+FIELDS = ('episode', 'timesteps', 'success', 'rul', 'torque', 'task_measure', 'arn_lower',
+          'arn_upper')
 
 
 def write_csv(path: pathlib.Path, rows: List[dict]) -> None:
@@ -35,24 +36,48 @@ def write_csv(path: pathlib.Path, rows: List[dict]) -> None:
 
 
 def run(config: TrainConfig, total_timesteps: int, out_dir, checkpoint_every: int = 25,
-        resume: bool = False, model=None, progress=sys.stderr):
-    """Train (or resume) to ``total_timesteps``; return ``(sac, rows)``."""
+        resume: bool = False, model=None, progress=sys.stderr, episodes: int = 0,
+        tensorboard: bool = False, progress_bar: bool = False, env=None):
+    """
+    Train (or resume) to ``total_timesteps``; return ``(sac, rows)``.
+
+    :param episodes: if > 0, also stop once this many episodes have ended (the paper's
+        budget E). The run stops at the step after the last one, so that the terminal
+        transition of episode E is stored.
+    :param tensorboard: write SB3's scalars (``train/...``, ``rollout/...``) and the
+        episode figures (``lifespan/...``, see :class:`EpisodeRecorder`) to ``OUT/tb``.
+    :param progress_bar: SB3's progress bar (tqdm, with an ETA) on the terminal.
+    :param env: the wrapped env to train on (the graph path's); None: the in-process env
+        of ``config`` with the FEA of ``model``.
+    """
     if checkpoint_every < 1:
         raise ValueError('checkpoint_every must be >= 1')
+    if episodes < 0:
+        raise ValueError('episodes must be >= 0')
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ckpt, log_path = out / 'checkpoint.zip', out / 'episodes.csv'
-    env = make_run_env(config, model)
+    if env is None:
+        env = make_run_env(config, model)
     if resume and ckpt.exists():
         sac, rows = checkpoint.restore(ckpt, env)
         print('resumed at %d timesteps, episode %d' % (sac.num_timesteps, len(rows)),
               file=progress)
     else:
         sac, rows = make_sac(config, env), []
+    if tensorboard:
+        sac.tensorboard_log = str(out / 'tb')
     start, t0 = sac.num_timesteps, time.time()
 
     class Checkpointing(EpisodeRecorder):
         saved = len(rows)
+
+        def _on_step(self) -> bool:
+            # SB3 stores a step's transition after this callback: stopping on the step
+            # where episode E ends would lose its terminal transition.
+            if episodes and len(self.rows) >= episodes:
+                return False
+            return super()._on_step()
 
         def _on_rollout_end(self) -> None:
             # Here the terminal transition is stored: an episode boundary.
@@ -68,8 +93,9 @@ def run(config: TrainConfig, total_timesteps: int, out_dir, checkpoint_every: in
 
     recorder = Checkpointing(rows)
     remaining = total_timesteps - sac.num_timesteps
-    if remaining > 0:
-        sac.learn(total_timesteps=remaining, callback=recorder, reset_num_timesteps=False)
+    if remaining > 0 and not (episodes and len(rows) >= episodes):
+        sac.learn(total_timesteps=remaining, callback=recorder, reset_num_timesteps=False,
+                  progress_bar=progress_bar, tb_log_name='sac')
     checkpoint.save(ckpt, sac, env, recorder.rows)
     write_csv(log_path, recorder.rows)
     return sac, recorder.rows
@@ -83,18 +109,25 @@ def main(argv=None) -> int:
     parser.add_argument('--tool', default='tool1')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--timesteps', type=int, default=15_000)
+    parser.add_argument('--episodes', type=int, default=0,
+                        help='stop after this many episodes too (0: no limit)')
     parser.add_argument('--learning-starts', type=int, default=200)
     parser.add_argument('--arn-mode', choices=('linear', 'log'), default='linear')
     parser.add_argument('--checkpoint-every', type=int, default=25, help='episodes')
     parser.add_argument('--out', required=True, help='run folder')
     parser.add_argument('--resume', action='store_true')
+    parser.add_argument('--tensorboard', action='store_true', help='scalars to OUT/tb')
+    parser.add_argument('--progress-bar', action='store_true',
+                        help="SB3's progress bar with an ETA (a terminal, not a log file)")
     args = parser.parse_args(argv)
     import torch
     torch.set_num_threads(1)
     config = TrainConfig(method=args.method, task=args.task, tool=args.tool, seed=args.seed,
                          learning_starts=args.learning_starts, arn_mode=args.arn_mode)
     try:
-        run(config, args.timesteps, args.out, args.checkpoint_every, args.resume)
+        run(config, args.timesteps, args.out, args.checkpoint_every, args.resume,
+            episodes=args.episodes, tensorboard=args.tensorboard,
+            progress_bar=args.progress_bar)
     except checkpoint.CheckpointError as exc:
         print('lifespan-train: %s' % exc, file=sys.stderr)
         return 2

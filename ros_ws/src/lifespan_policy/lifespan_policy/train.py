@@ -28,6 +28,15 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 METHODS = ('ours', 'baseline', 'static', 'torque')
 TASKS = ('object_moving', 'door_opening')
+#: The task measure of an observation: the object-goal distance (m) for Object-Moving
+#: (obs[2:4] is the object's offset from the goal), the door angle (rad) for Door-Opening.
+TASK_MEASURES = {'object_moving': ('goal_distance_m', lambda obs: float(np.linalg.norm(obs[2:4]))),
+                 'door_opening': ('door_angle_rad', lambda obs: float(obs[4]))}
+
+
+def task_measure(task: str, obs) -> float:
+    """Return the task measure of an observation (see :data:`TASK_MEASURES`)."""
+    return TASK_MEASURES[task][1](np.asarray(obs, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -42,6 +51,8 @@ class TrainConfig:
     :param gamma_b: credit-assignment decay; None = the paper's for the task.
     :param arn_mode: ``'linear'`` (the paper) or ``'log'``.
     :param rul_cap: the RUL reported for an episode that does no damage at all.
+    :param env_overrides: fields of the task's config to change (e.g. ``goal_radius_m``;
+        on the graph path these are the robot node's parameters).
     """
 
     method: str = 'ours'
@@ -56,6 +67,7 @@ class TrainConfig:
     arn_mode: str = 'linear'
     rul_cap: float = 1e12
     sac_kwargs: Dict = field(default_factory=dict)
+    env_overrides: Dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -94,10 +106,10 @@ def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None
     from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
     from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
     if config.task == 'object_moving':
-        env = ObjectMovingEnv(ObjectMovingConfig(tool=config.tool))
+        env = ObjectMovingEnv(ObjectMovingConfig(tool=config.tool, **config.env_overrides))
     else:
-        env = DoorOpeningEnv(DoorOpeningConfig(tool=config.tool))
-    return LifespanInfo(env, estimator, log)
+        env = DoorOpeningEnv(DoorOpeningConfig(tool=config.tool, **config.env_overrides))
+    return LifespanInfo(env, estimator, log, measure=TASK_MEASURES[config.task][1])
 
 
 def make_sac(config: TrainConfig, env):
@@ -115,7 +127,11 @@ class EpisodeRecorder(BaseCallback):
     """
     SB3 callback: one row per finished episode, read from its terminal ``info``.
 
-    A row holds the episode id, the steps so far, success, RUL, torque and the ARN bounds.
+    A row holds the episode id, the steps so far, success, RUL, torque, the task measure
+    (object-goal distance or door angle) and the ARN bounds. The same figures go to SB3's
+    logger (tensorboard when the run has one) as means over its log interval, under
+    ``lifespan/``: ``log10_rul``, ``success``, ``task_measure``, ``arn_lower``,
+    ``arn_upper`` and the count of refused RULs, ``rul_failures``.
 
     :param rows: rows to continue (a resumed run's log).
     """
@@ -134,9 +150,21 @@ class EpisodeRecorder(BaseCallback):
                     'success': bool(info.get('task_success', False)),
                     'rul': float(info.get('rul', np.nan)),
                     'torque': float(info.get('torque', np.nan)),
+                    'task_measure': float(info.get('task_measure', np.nan)),
                     'arn_lower': np.nan if norm.lower is None else float(norm.lower),
                     'arn_upper': np.nan if norm.upper is None else float(norm.upper)})
+                self._log(self.rows[-1])
         return True
+
+    def _log(self, row: Dict) -> None:
+        log = self.logger.record_mean
+        if math.isfinite(row['rul']) and row['rul'] > 0:
+            log('lifespan/log10_rul', math.log10(row['rul']))
+        log('lifespan/success', float(row['success']))
+        for key in ('task_measure', 'arn_lower', 'arn_upper', 'torque'):
+            if math.isfinite(row[key]):
+                log('lifespan/' + key, row[key])
+        self.logger.record('lifespan/rul_failures', self.model.replay_buffer.failed_values)
 
 
 def make_run_env(config: TrainConfig, model=None, log=None):

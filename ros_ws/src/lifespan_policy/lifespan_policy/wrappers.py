@@ -8,6 +8,11 @@ the episode's loads, asks its estimator for the RUL when the episode ends, and p
 the episode's flange torque (``info['torque']``: the mean over the steps of |tau|, the
 norm of the step's median flange torque, N m) for the torque baseline.
 
+Every episode starts from a seed of its own, drawn from the wrapper's generator (seeded by
+the first ``reset(seed=...)``), and the inner env is always reset with it. The in-process
+env and the graph adapter (:mod:`lifespan_policy.graph_env`, which sends the seed in the
+``reset`` request) therefore draw the same starts and parameters from the same run seed.
+
 Bad data never reaches the buffer: a non-finite observation, reward or wrench ends the
 episode at once (truncated), the last finite observation is returned with a zero reward,
 and ``info['bad_data']`` says what and in which episode. An estimator that fails (the
@@ -33,10 +38,14 @@ class LifespanInfo(gym.Wrapper):
         with ``ee_wrench`` and ``task_success``).
     :param estimator: the RUL of one episode's load history, or None (no RUL: baseline).
     :param log: called with a message for every bad-data event (default: nothing).
+    :param measure: the task measure of the final observation, put in the terminal
+        ``info['task_measure']`` (e.g. the object-goal distance); None: not reported.
     """
 
-    def __init__(self, env: gym.Env, estimator: Optional[Estimator] = None, log=None):
+    def __init__(self, env: gym.Env, estimator: Optional[Estimator] = None, log=None,
+                 measure: Optional[Callable] = None):
         super().__init__(env)
+        self.measure = measure
         self.estimator = estimator
         self.log = log or (lambda message: None)
         self.episode = -1
@@ -44,10 +53,15 @@ class LifespanInfo(gym.Wrapper):
         self.rul_failures = 0
         self._torques = []
         self._last_obs = None
+        self.episode_seeds = np.random.default_rng()
 
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self.episode_seeds = np.random.default_rng(seed)
+        episode_seed = int(self.episode_seeds.integers(0, 2 ** 31 - 1))
+        obs, info = self.env.reset(seed=episode_seed, options=options)
         self.episode += 1
+        info['episode_seed'] = episode_seed
         self._torques = []
         self._last_obs = obs
         info['episode_id'] = self.episode
@@ -71,6 +85,8 @@ class LifespanInfo(gym.Wrapper):
         info['episode_id'] = self.episode
         if terminated or truncated:
             info['torque'] = float(np.mean(self._torques))
+            if self.measure is not None:
+                info['task_measure'] = float(self.measure(obs))
             info['rul'] = self._rul(info)
         return obs, reward, terminated, truncated, info
 

@@ -71,6 +71,9 @@ class SimNode(Node):
             lo, hi = getattr(dr, name)
             self.declare_parameter(name + '_min', lo, _range(0.0, 100.0, name + ' low'))
             self.declare_parameter(name + '_max', hi, _range(0.0, 100.0, name + ' high'))
+        if task == 'object_moving':
+            self.declare_parameter('goal_radius_m', defaults.goal_radius_m, _range(
+                0.005, 0.5, 'success when the object centre is this close to the goal (m)'))
         p = {n: self.get_parameter(n).value for n in (
             'tool', 'seed', 'gui', 'control_period_s', 'physics_hz')}
         rand = rand_cls(*[(self.get_parameter(n + '_min').value,
@@ -78,6 +81,9 @@ class SimNode(Node):
         base = config_cls(physics_hz=p['physics_hz'], randomization=rand)
         if p['control_period_s'] > 0.0:
             base = dataclasses.replace(base, control_period_s=p['control_period_s'])
+        if task == 'object_moving':
+            base = dataclasses.replace(
+                base, goal_radius_m=self.get_parameter('goal_radius_m').value)
         self._config_for = lambda tool: dataclasses.replace(base, tool=tool)
         self._env_cls, self._gui = env_cls, bool(p['gui'])
         if p['gui'] and not os.environ.get('DISPLAY'):

@@ -1,0 +1,110 @@
+"""
+The gymnasium adapter over the robot node's ``reset`` / ``step`` services (the graph path).
+
+:class:`GraphTaskEnv` is a task env whose physics lives in another node (``sim_node`` or
+``hardware_node``). It knows nothing of ROS: a *transport* carries its calls, so the same
+class runs against the real services (:class:`lifespan_policy.learner_node.RosTransport`)
+and against anything else that answers like them. Wrapped in
+:class:`~lifespan_policy.wrappers.LifespanInfo` with the transport's ``estimate_rul`` as the
+estimator, it trains the same SAC, buffer and callbacks as the in-process env.
+
+A transport has three methods:
+
+- ``reset(seed: int) -> observation`` (a seed < 0: the node's own stream);
+- ``step(action) -> StepResult``;
+- ``estimate_rul(history) -> float`` (the fea_node's ``estimate_rul``).
+
+Each raises :class:`TransportError` when the call fails (no reply within its timeout
+after its bounded retries, or ``success=false``), and ``ValueError`` for a refused RUL.
+
+A failed step ends the episode (truncated, zero reward, the last observation) with
+``info['transport_error']``; the episode's history is then incomplete, so its RUL is
+refused (:meth:`GraphTaskEnv.load_history` raises ``ValueError``) and the episode is
+counted as a failed value, not rewarded. A failed reset raises: training cannot go on.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import gymnasium as gym
+from lifespan_tools.history import LoadHistory
+import numpy as np
+
+#: task: (observation size, action size), as the in-process envs define them.
+SPACES = {'object_moving': (4, 2), 'door_opening': (5, 3)}
+
+
+class TransportError(RuntimeError):
+    """A service call that did not succeed (timeout after retries, or success=false)."""
+
+
+@dataclass
+class StepResult:
+    """One ``step`` reply, as plain values."""
+
+    observation: np.ndarray
+    task_reward: float
+    terminated: bool
+    truncated: bool
+    task_success: bool
+    loads: LoadHistory
+    ee_wrench: np.ndarray
+
+
+class GraphTaskEnv(gym.Env):
+    """
+    A task env whose steps are service calls (see the module docstring).
+
+    :param task: ``'object_moving'`` or ``'door_opening'`` (sets the spaces).
+    :param transport: carries ``reset`` / ``step`` (and ``estimate_rul``).
+    """
+
+    metadata = {'render_modes': []}
+
+    def __init__(self, task: str, transport):
+        if task not in SPACES:
+            raise ValueError('task must be one of %s, got %r' % (tuple(SPACES), task))
+        n_obs, n_act = SPACES[task]
+        self.task = task
+        self.transport = transport
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(n_obs,),
+                                                dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        self._history = []
+        self._lost: Optional[str] = None
+        self._last_obs = None
+
+    def _observation(self, values) -> np.ndarray:
+        obs = np.asarray(values, dtype=np.float32)
+        if obs.shape != self.observation_space.shape:
+            raise TransportError('the robot node sent an observation of %d values; task %s '
+                                 'has %d (is it running the same task?)' % (
+                                     obs.size, self.task, self.observation_space.shape[0]))
+        return obs
+
+    def reset(self, *, seed: Optional[int] = None, options=None):
+        super().reset(seed=seed)
+        obs = self._observation(self.transport.reset(-1 if seed is None else int(seed)))
+        self._history, self._lost, self._last_obs = [], None, obs
+        return obs, {}
+
+    def step(self, action):
+        try:
+            r = self.transport.step([float(a) for a in np.asarray(action).reshape(-1)])
+            obs = self._observation(r.observation)
+        except TransportError as exc:
+            self._lost = str(exc)
+            return self._last_obs, 0.0, False, True, {
+                'task_success': False, 'transport_error': str(exc), 'ee_wrench': np.zeros(6)}
+        self._history.append(r.loads)
+        self._last_obs = obs
+        return obs, float(r.task_reward), bool(r.terminated), bool(r.truncated), {
+            'task_success': bool(r.task_success), 'ee_wrench': np.asarray(r.ee_wrench, float),
+            'loads': r.loads}
+
+    def load_history(self) -> LoadHistory:
+        """Return the episode's loads so far; ValueError if a step of it was lost."""
+        if self._lost is not None:
+            raise ValueError('a step of this episode was lost (%s): its load history is '
+                             'incomplete' % self._lost)
+        return LoadHistory.concat(self._history)
