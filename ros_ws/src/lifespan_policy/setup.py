@@ -26,6 +26,9 @@ setup(
         'console_scripts': [
             'lifespan-train = lifespan_policy.runner:main',
             'learner_node = lifespan_policy.learner_node:main',
+            'policy_node = lifespan_policy.policy_node:main',
+            'lifespan-evaluate = lifespan_policy.evaluate:main',
+            'lifespan-report = lifespan_policy.report:main',
         ],
     },
 )

@@ -17,6 +17,7 @@ checks the manifest and every member's hash first: a file this module did not wr
 that was changed, is refused before any unpickling.
 """
 
+import dataclasses
 import hashlib
 import io
 import json
@@ -44,8 +45,13 @@ def _digest(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def save(path, sac, wrapper, rows) -> None:
-    """Write a checkpoint of a run at an episode boundary (see the module docstring)."""
+def save(path, sac, wrapper, rows, config=None) -> None:
+    """
+    Write a checkpoint of a run at an episode boundary (see the module docstring).
+
+    :param config: the run's :class:`~lifespan_policy.train.TrainConfig`, kept in
+        ``state.json`` so that evaluation knows the task, tool and method.
+    """
     model = io.BytesIO()
     sac.save(model)
     buffer = io.BytesIO()
@@ -57,7 +63,8 @@ def save(path, sac, wrapper, rows) -> None:
            'action_space': sac.action_space.np_random.bit_generator.state,
            'episode_seeds': wrapper.episode_seeds.bit_generator.state}
     state = {'next_episode': wrapper.episode, 'num_timesteps': int(sac.num_timesteps),
-             'rows': rows, 'wall_time': time.time()}
+             'rows': rows, 'wall_time': time.time(),
+             'config': None if config is None else dataclasses.asdict(config)}
     members = {'model.zip': model.getvalue(), 'replay_buffer.pkl': buffer.getvalue(),
                'rng.pkl': pickle.dumps(rng), 'state.json': json.dumps(state).encode()}
     manifest = {'format': FORMAT, 'sha256': {k: _digest(v) for k, v in members.items()}}
@@ -98,6 +105,14 @@ def read(path) -> Dict[str, bytes]:
     except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
         raise CheckpointError('%s: cannot read the checkpoint: %s' % (path, exc)) from exc
     return members
+
+
+def load_policy(path):
+    """Return ``(sac, state)`` of a verified checkpoint, for acting only (no env, no buffer)."""
+    from stable_baselines3 import SAC
+    members = read(path)
+    sac = SAC.load(io.BytesIO(members['model.zip']), env=None, device='cpu')
+    return sac, json.loads(members['state.json'])
 
 
 def restore(path, env_wrapper):

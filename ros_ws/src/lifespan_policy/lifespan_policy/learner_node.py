@@ -31,6 +31,7 @@ from lifespan_tools.messages import history_from_msgs, history_to_msgs
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -216,7 +217,7 @@ def run_node(node_cls, work, args=None) -> int:
         work(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         rc = 130
-    except (ValueError, TransportError, OSError) as exc:
+    except (ValueError, TransportError, OSError, ParameterException) as exc:
         print('%s: %s' % (node_cls.__name__, exc), file=sys.stderr)
         rc = 2
     finally:

@@ -83,7 +83,7 @@ def run(config: TrainConfig, total_timesteps: int, out_dir, checkpoint_every: in
             # Here the terminal transition is stored: an episode boundary.
             if len(self.rows) - self.saved < checkpoint_every:
                 return
-            checkpoint.save(ckpt, self.model, env, self.rows)
+            checkpoint.save(ckpt, self.model, env, self.rows, config)
             write_csv(log_path, self.rows)
             self.saved = len(self.rows)
             rate = (self.num_timesteps - start) / max(time.time() - t0, 1e-9)
@@ -96,7 +96,7 @@ def run(config: TrainConfig, total_timesteps: int, out_dir, checkpoint_every: in
     if remaining > 0 and not (episodes and len(rows) >= episodes):
         sac.learn(total_timesteps=remaining, callback=recorder, reset_num_timesteps=False,
                   progress_bar=progress_bar, tb_log_name='sac')
-    checkpoint.save(ckpt, sac, env, recorder.rows)
+    checkpoint.save(ckpt, sac, env, recorder.rows, config)
     write_csv(log_path, recorder.rows)
     return sac, recorder.rows
 
