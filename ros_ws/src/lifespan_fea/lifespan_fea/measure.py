@@ -51,13 +51,17 @@ def metrics(mesh, measure: str) -> np.ndarray:
 def critical_plane_functionals(s: np.ndarray) -> np.ndarray:
     """(m, 3) for stress histories (3, T, m): n along the largest principal stress."""
     sxx, syy, sxy = s
-    centre = 0.5 * (sxx + syy)
-    radius = np.sqrt((0.5 * (sxx - syy)) ** 2 + sxy ** 2)
-    big = np.maximum(np.abs(centre + radius), np.abs(centre - radius))     # (T, m)
+    # max(|c + r|, |c - r|) = |c| + r for the Mohr centre c and radius r >= 0.
+    half = sxx - syy
+    half *= 0.5
+    big = np.hypot(half, sxy)                                             # r, (T, m)
+    big += np.abs(sxx + syy) * 0.5
     t = np.argmax(big, axis=0)
     m = np.arange(s.shape[2])
     angle = 0.5 * np.arctan2(2.0 * sxy[t, m], sxx[t, m] - syy[t, m])       # of sigma_1
-    minor = np.abs(centre[t, m] - radius[t, m]) > np.abs(centre[t, m] + radius[t, m])
+    centre = 0.5 * (sxx[t, m] + syy[t, m])
+    radius = np.sqrt((0.5 * (sxx[t, m] - syy[t, m])) ** 2 + sxy[t, m] ** 2)
+    minor = np.abs(centre - radius) > np.abs(centre + radius)
     return direction_functional(angle + np.where(minor, 0.5 * np.pi, 0.0))
 
 

@@ -180,9 +180,9 @@ class ToolModel:
             block = table[rows]
         else:
             block = table[np.ix_(rows, np.concatenate([el, n_e + el, 2 * n_e + el]))]
-        h = w @ block
-        m = len(el)
-        return np.stack([h[:, :m], h[:, m:2 * m], h[:, 2 * m:]])
+        h = np.asarray(w @ block)
+        # Columns are [sxx | syy | sxy] per element: a view, no copy.
+        return np.moveaxis(h.reshape(h.shape[0], 3, len(el)), 1, 0)
 
     def conditioned_load_matrix(self, history: LoadHistory, nodes=None, w=None):
         """``(C @ W, rows)``: the nodal loads on the conditioned grid (exact by linearity)."""
@@ -322,6 +322,57 @@ class ToolModel:
                                  self.config.damage)
 
 
+def series_bounds(model: ToolModel, wmat, rows: np.ndarray, segment: int = 16) -> np.ndarray:
+    """
+    Upper bounds on every element's damage from the (conditioned) nodal loads ``wmat``.
+
+    Interval arithmetic over time segments of ``segment`` samples, without computing any
+    stress history. Over a segment each basis row's load lies in [mid - rad, mid + rad], so
+    a linear stress quantity q = sum_r W[t, r] g[r] lies in mid @ g -/+ rad @ |g|. For an
+    outline element the measure is linear (ell . sigma). For an interior one (the critical
+    plane: a direction fixed over the history) it lies in [c - rho, c + rho], c the Mohr
+    centre (linear) and rho the radius, bounded from the intervals of (sxx - syy) / 2 and
+    sxy. The total variation is at most sum_r TV(W[:, r]) |g[r]| (|dc| + |d(sxx - syy)/2|
+    + |dsxy| inside). These go into :func:`~lifespan_fea.damage.bound_from_extent`. Only
+    for the signed measures (von Mises: +inf, no bound).
+    """
+    n_e = model.mesh.n_elements
+    if model.config.measure == 'von_mises':
+        return np.full(n_e, np.inf)
+    w = np.asarray(wmat.toarray() if sp.issparse(wmat) else wmat, dtype=float)
+    if w.shape[1] == 0:
+        return np.zeros(n_e)
+    comp = model.basis.table[rows].reshape(len(rows), 3, n_e)          # (r, 3, E)
+    ell = model.functionals
+    inside = np.nonzero(np.isnan(ell[:, 0]))[0]
+    ci = comp[:, :, inside]
+    # One matrix of every linear quantity: [outline measure (E) | c | (sxx-syy)/2 | sxy].
+    g = np.concatenate([np.einsum('rce,ec->re', comp, np.nan_to_num(ell)),
+                        0.5 * (ci[:, 0] + ci[:, 1]), 0.5 * (ci[:, 0] - ci[:, 1]), ci[:, 2]],
+                       axis=1)
+    starts = np.arange(0, w.shape[0], segment)
+    w_hi, w_lo = np.maximum.reduceat(w, starts, axis=0), np.minimum.reduceat(w, starts, axis=0)
+    g_abs = np.abs(g)
+    centre, spread = (0.5 * (w_hi + w_lo)) @ g, (0.5 * (w_hi - w_lo)) @ g_abs
+    lo, hi = centre - spread, centre + spread
+    var = np.abs(np.diff(w, axis=0)).sum(axis=0) @ g_abs                # (E + 3 n_in,)
+    n_in = len(inside)
+    top, bottom, tv = hi[:, :n_e].max(axis=0), lo[:, :n_e].min(axis=0), var[:n_e].copy()
+    if n_in:
+        c_lo, c_hi = lo[:, n_e:n_e + n_in], hi[:, n_e:n_e + n_in]
+        rho = np.hypot(np.maximum(np.abs(lo[:, n_e + n_in:n_e + 2 * n_in]),
+                                  np.abs(hi[:, n_e + n_in:n_e + 2 * n_in])),
+                       np.maximum(np.abs(lo[:, n_e + 2 * n_in:]), np.abs(hi[:, n_e + 2 * n_in:])))
+        top[inside] = (c_hi + rho).max(axis=0)
+        bottom[inside] = (c_lo - rho).min(axis=0)
+        tv[inside] = var[n_e:n_e + n_in] + var[n_e + n_in:n_e + 2 * n_in] + var[n_e + 2 * n_in:]
+    # Slack for rounding: the exact series is summed in another order.
+    scale = 1.0 + 1e-9
+    big = np.maximum(np.abs(top), np.abs(bottom))
+    return bound_from_extent(top + 1e-12 * big, (top - bottom) * scale + 1e-12 * big,
+                             tv * scale + 1e-12 * big, model.tool.material, model.config.damage)
+
+
 def direct_stress_history(model: ToolModel, history: LoadHistory,
                           conditioned: bool = True) -> np.ndarray:
     """
@@ -347,13 +398,17 @@ def fast_max_damage(model: ToolModel, history: LoadHistory, first_batch: int = 8
     """
     Exact (D_max, element, n_rainflow) while computing few elements' stress histories.
 
-    Elements are ranked by :meth:`ToolModel.damage_upper_bounds`; the top ones are
+    Elements are ranked by :func:`series_bounds` (signed measures) or
+    :meth:`ToolModel.damage_upper_bounds` (von Mises); the top ones are
     evaluated exactly, then every element whose bound still exceeds the best damage.
     """
     material, cfg = model.tool.material, model.config.damage
     placed = model.mapper.place(history.point[:, :2])
-    bounds = model.damage_upper_bounds(history, placed)
     wmat, rows = model.conditioned_load_matrix(history, placed.nodes, placed.weights)
+    if model.config.measure == 'von_mises':
+        bounds = model.damage_upper_bounds(history, placed)
+    else:                                   # far tighter (see series_bounds)
+        bounds = series_bounds(model, wmat, rows)
     order = np.argsort(-bounds, kind='stable')
     order = order[bounds[order] > 0]
     best, best_e, n_rf = 0.0, -1, 0

@@ -162,6 +162,29 @@ def test_every_damage_bound_holds_on_adversarial_histories(tool1_model, cache_di
         assert result.max_damage == pytest.approx(exact.max(), rel=1e-9)
 
 
+@pytest.mark.parametrize('mode', ['lowpass', 'raw'])
+def test_the_series_interval_bound_holds_on_adversarial_histories(tool1_model, cache_dir, rng,
+                                                                  mode):
+    """Element by element, outline and interior: the interval bound >= the exact damage."""
+    from lifespan_fea.conditioning import ConditioningConfig
+    from lifespan_fea.rul import FeaConfig, series_bounds
+    model = ToolModel(tool1_model.tool, FeaConfig(conditioning=ConditioningConfig(mode=mode)),
+                      cache_dir=cache_dir)
+    inside = np.isnan(model.functionals[:, 0])
+    for _ in range(4):
+        history = _edge_walk(model, rng)
+        placed = model.mapper.place(history.point[:, :2])
+        wmat, rows = model.conditioned_load_matrix(history, placed.nodes, placed.weights)
+        exact = all_damage(model.measure_history(history), model.tool.material)
+        for segment in (1, 5, 16, 64):
+            bounds = series_bounds(model, wmat, rows, segment)
+            assert np.all(bounds >= exact), (segment, np.max(
+                exact / np.where(bounds > 0, bounds, 1e-300)))
+        # It prunes: far fewer elements than the whole mesh can beat the maximum.
+        assert (exact[inside] > 0).any()
+        assert np.sum(series_bounds(model, wmat, rows) > exact.max()) < 0.5 * len(exact)
+
+
 def test_signed_stress_counts_a_press_pull_reversal_in_full(tool1_model):
     """The same push, then the same pull: a full range, 2^b the damage of half of it."""
     from lifespan_fea.conditioning import ConditioningConfig
