@@ -6,13 +6,10 @@ train.log). A run already finished is skipped; an interrupted one is resumed fro
 checkpoint (``--resume``). Evaluate the finished runs with ``lifespan-evaluate``
 (``scripts/results_report.py`` does all of them).
 
-The grid (issue 10, item 11):
-
-- Object-Moving, Tool1 and Tool2: ``ours`` and ``baseline``, seeds 0-2, 15,000 steps
-  (about 900 episodes: the paper's E = 2,500 does not fit this session's machine);
-- Door-Opening, Tool1: ``ours`` and ``baseline``, seeds 0-2, E = 2,500 episodes (6 steps
-  each: 15,000 steps);
-- Object-Moving Tool1: ``ours`` with log ARN, ``static`` and ``torque``, seeds 0-2.
+The grid, most important first (:func:`grid`): Object-Moving Tool1 and Tool2, ``ours`` and
+``baseline``, 15,000 steps (about 900 episodes: the paper's E = 2,500 did not fit one
+session of this machine), seeds 0-2; Door-Opening Tool1 at E = 2,500 (6 steps each), then
+continued to 7,500 episodes; log ARN on both tools; ``static`` and ``torque`` on Tool1.
 
 Run: env/run.sh python scripts/results_grid.py --out out/grid --workers 2 [--only PATTERN]
 """
@@ -22,6 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 import fnmatch
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
 import time
@@ -29,25 +27,46 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+def _run(task, tool, method, seed, budget, suffix='', extra=()):
+    name = '%s_%s_%s%s_s%d' % (task, tool, method, suffix, seed)
+    return name, ['--task', task, '--tool', tool, '--method', method,
+                  '--seed', str(seed)] + list(budget) + list(extra)
+
+
+OM = ['--timesteps', '15000']
+DOOR = ['--timesteps', '20000', '--episodes', '2500']
+#: runs that continue another run's checkpoint: name -> (run to copy, extra arguments)
+CONTINUE = {}
+
+
 def grid():
     """Yield ``(name, lifespan-train arguments)`` for every run, most important first."""
-    seeds = (0, 1, 2)
-    for seed in seeds:
-        for task, tool, budget in (('object_moving', 'tool1', ['--timesteps', '15000']),
-                                   ('object_moving', 'tool2', ['--timesteps', '15000']),
-                                   ('door_opening', 'tool1', ['--timesteps', '20000',
-                                                              '--episodes', '2500'])):
+    for seed in (0, 1):
+        for tool in ('tool1', 'tool2'):
             for method in ('ours', 'baseline'):
-                yield ('%s_%s_%s_s%d' % (task, tool, method, seed),
-                       ['--task', task, '--tool', tool, '--method', method,
-                        '--seed', str(seed)] + budget)
-    for seed in seeds:
-        common = ['--task', 'object_moving', '--tool', 'tool1', '--seed', str(seed),
-                  '--timesteps', '15000']
-        yield ('object_moving_tool1_ours_log_s%d' % seed,
-               common + ['--method', 'ours', '--arn-mode', 'log'])
-        yield ('object_moving_tool1_static_s%d' % seed, common + ['--method', 'static'])
-        yield ('object_moving_tool1_torque_s%d' % seed, common + ['--method', 'torque'])
+                yield _run('object_moving', tool, method, seed, OM)
+        if seed == 0:
+            for method in ('ours', 'baseline'):
+                yield _run('door_opening', 'tool1', method, 0, DOOR)
+            for tool in ('tool1', 'tool2'):
+                yield _run('object_moving', tool, 'ours', 0, OM, '_log', ['--arn-mode', 'log'])
+    # Door-Opening was not learnt in E = 2,500 (success ~1%): the seed-0 runs go on to
+    # 7,500 episodes from their checkpoints.
+    for method in ('ours', 'baseline'):
+        name, args = _run('door_opening', 'tool1', method, 0,
+                          ['--timesteps', '60000', '--episodes', '7500'], '_e7500')
+        CONTINUE[name] = 'door_opening_tool1_%s_s0' % method
+        yield name, args
+    for tool in ('tool1', 'tool2'):
+        for method in ('ours', 'baseline'):
+            yield _run('object_moving', tool, method, 2, OM)
+    yield _run('object_moving', 'tool1', 'static', 0, OM)
+    yield _run('object_moving', 'tool1', 'torque', 0, OM)
+    for seed in (1, 2):
+        yield _run('object_moving', 'tool1', 'ours', seed, OM, '_log', ['--arn-mode', 'log'])
+    for seed in (1, 2):
+        for method in ('ours', 'baseline'):
+            yield _run('door_opening', 'tool1', method, seed, DOOR)
 
 
 def finished(folder: pathlib.Path) -> bool:
@@ -60,6 +79,13 @@ def run_one(name, args, out: pathlib.Path) -> str:
     folder = out / name
     if finished(folder):
         return '%s: already finished' % name
+    if name in CONTINUE and not (folder / 'checkpoint.zip').exists():
+        source = out / CONTINUE[name]
+        if not finished(source):
+            return '%s: waits for %s' % (name, source.name)
+        folder.mkdir(parents=True, exist_ok=True)
+        for member in ('checkpoint.zip', 'episodes.csv'):
+            shutil.copy2(source / member, folder / member)
     folder.mkdir(parents=True, exist_ok=True)
     cmd = [str(ROOT / 'env' / 'ros2-run'), 'lifespan_policy', 'lifespan-train',
            '--out', str(folder), '--resume', '--tensorboard'] + args

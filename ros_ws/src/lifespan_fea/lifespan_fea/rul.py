@@ -322,7 +322,8 @@ class ToolModel:
                                  self.config.damage)
 
 
-def series_bounds(model: ToolModel, wmat, rows: np.ndarray, segment: int = 16) -> np.ndarray:
+def series_bounds(model: ToolModel, wmat, rows: np.ndarray, segment: int = 16,
+                  elements=None) -> np.ndarray:
     """
     Upper bounds on every element's damage from the (conditioned) nodal loads ``wmat``.
 
@@ -335,15 +336,24 @@ def series_bounds(model: ToolModel, wmat, rows: np.ndarray, segment: int = 16) -
     sxy. The total variation is at most sum_r TV(W[:, r]) |g[r]| (|dc| + |d(sxx - syy)/2|
     + |dsxy| inside). These go into :func:`~lifespan_fea.damage.bound_from_extent`. Only
     for the signed measures (von Mises: +inf, no bound).
+
+    :param elements: the elements to bound (default: all); the result has one per element.
     """
-    n_e = model.mesh.n_elements
+    n_all = model.mesh.n_elements
+    el = np.arange(n_all) if elements is None else np.asarray(elements, dtype=np.int64)
+    n_e = len(el)
     if model.config.measure == 'von_mises':
         return np.full(n_e, np.inf)
     w = np.asarray(wmat.toarray() if sp.issparse(wmat) else wmat, dtype=float)
     if w.shape[1] == 0:
         return np.zeros(n_e)
-    comp = model.basis.table[rows].reshape(len(rows), 3, n_e)          # (r, 3, E)
-    ell = model.functionals
+    table = model.basis.table
+    if elements is None:
+        comp = table[rows].reshape(len(rows), 3, n_e)                   # (r, 3, E')
+    else:
+        cols = np.concatenate([el, n_all + el, 2 * n_all + el])
+        comp = table[np.ix_(rows, cols)].reshape(len(rows), 3, n_e)
+    ell = model.functionals[el]
     inside = np.nonzero(np.isnan(ell[:, 0]))[0]
     ci = comp[:, :, inside]
     # One matrix of every linear quantity: [outline measure (E) | c | (sxx-syy)/2 | sxy].
@@ -394,39 +404,49 @@ def direct_stress_history(model: ToolModel, history: LoadHistory,
     return s if c is None else np.einsum('jt,kte->kje', c, s)
 
 
-def fast_max_damage(model: ToolModel, history: LoadHistory, first_batch: int = 8):
+def fast_max_damage(model: ToolModel, history: LoadHistory, first_batch: int = 8,
+                    tighten_above: int = 400):
     """
     Exact (D_max, element, n_rainflow) while computing few elements' stress histories.
 
-    Elements are ranked by :func:`series_bounds` (signed measures) or
-    :meth:`ToolModel.damage_upper_bounds` (von Mises); the top ones are
-    evaluated exactly, then every element whose bound still exceeds the best damage.
+    Elements are ranked by :meth:`ToolModel.damage_upper_bounds`, and the top
+    ``first_batch`` are evaluated exactly. If more than ``tighten_above`` elements still
+    have a bound above the best damage, their bounds are tightened with
+    :func:`series_bounds` (signed measures; its cost grows with those elements). Then every
+    element whose bound still exceeds the best damage is evaluated.
     """
     material, cfg = model.tool.material, model.config.damage
     placed = model.mapper.place(history.point[:, :2])
     wmat, rows = model.conditioned_load_matrix(history, placed.nodes, placed.weights)
-    if model.config.measure == 'von_mises':
-        bounds = model.damage_upper_bounds(history, placed)
-    else:                                   # far tighter (see series_bounds)
-        bounds = series_bounds(model, wmat, rows)
+    bounds = model.damage_upper_bounds(history, placed)
     order = np.argsort(-bounds, kind='stable')
     order = order[bounds[order] > 0]
     best, best_e, n_rf = 0.0, -1, 0
-    done = 0
-    batch = first_batch
-    while done < len(order):
-        cand = order[done:done + batch]
-        cand = cand[bounds[cand] > best]
-        if len(cand) == 0:
-            break
+
+    def evaluate(cand):
+        nonlocal best, best_e, n_rf
         series = model.measure_of(model.stresses_from(wmat, rows, cand), cand)
         d, e, visited = max_damage(series, material, cfg, best)
         n_rf += visited
         if e >= 0:
             best, best_e = d, int(cand[e])
-        done += batch
-        # Everything whose bound still beats the best goes in the next (last) batch.
-        batch = int(np.sum(bounds[order[done:]] > best))
+
+    if len(order):
+        evaluate(order[:first_batch])
+    rest = order[first_batch:]
+    rest = rest[bounds[rest] > best]
+    if len(rest) > tighten_above and model.config.measure != 'von_mises':
+        tight = series_bounds(model, wmat, rows, elements=rest)
+        rest = rest[np.argsort(-tight, kind='stable')]
+        bounds = bounds.copy()
+        bounds[rest] = np.minimum(bounds[rest], np.sort(tight)[::-1])
+        rest = rest[bounds[rest] > best]
+        if len(rest) > first_batch:         # the most promising first: a higher best
+            evaluate(rest[:first_batch])
+            rest = rest[first_batch:]
+            rest = rest[bounds[rest] > best]
+    if len(rest):
+        evaluate(rest)
     return best, best_e, n_rf
 
 
