@@ -106,6 +106,9 @@ RUN python3 -m venv --system-site-packages /opt/lifespan/venv \
         pillow \
         gymnasium \
         stable-baselines3 \
+        tensorboard \
+        tqdm \
+        rich \
         triangle \
         shapely \
         scikit-fem \

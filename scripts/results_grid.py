@@ -8,8 +8,8 @@ checkpoint (``--resume``). Evaluate the finished runs with ``lifespan-evaluate``
 
 The grid, most important first (:func:`grid`): Object-Moving Tool1 and Tool2, ``ours`` and
 ``baseline``, 15,000 steps (about 900 episodes: the paper's E = 2,500 did not fit one
-session of this machine), seeds 0-2; Door-Opening Tool1 at E = 2,500 (6 steps each), then
-continued to 7,500 episodes; log ARN on both tools; ``static`` and ``torque`` on Tool1.
+session of this machine), seeds 0-2; Door-Opening Tool1 at E = 2,500 (6 steps each); log
+ARN on both tools; ``static`` and ``torque`` on Tool1.
 
 Run: env/run.sh python scripts/results_grid.py --out out/grid --workers 2 [--only PATTERN]
 """
@@ -35,7 +35,7 @@ def _run(task, tool, method, seed, budget, suffix='', extra=()):
 
 OM = ['--timesteps', '15000']
 DOOR = ['--timesteps', '20000', '--episodes', '2500']
-#: runs that continue another run's checkpoint: name -> (run to copy, extra arguments)
+#: runs that continue another run's checkpoint: name -> the run to copy
 CONTINUE = {}
 
 
@@ -50,13 +50,6 @@ def grid():
                 yield _run('door_opening', 'tool1', method, 0, DOOR)
             for tool in ('tool1', 'tool2'):
                 yield _run('object_moving', tool, 'ours', 0, OM, '_log', ['--arn-mode', 'log'])
-    # Door-Opening was not learnt in E = 2,500 (success ~1%): the seed-0 runs go on to
-    # 7,500 episodes from their checkpoints.
-    for method in ('ours', 'baseline'):
-        name, args = _run('door_opening', 'tool1', method, 0,
-                          ['--timesteps', '60000', '--episodes', '7500'], '_e7500')
-        CONTINUE[name] = 'door_opening_tool1_%s_s0' % method
-        yield name, args
     for tool in ('tool1', 'tool2'):
         for method in ('ours', 'baseline'):
             yield _run('object_moving', tool, method, 2, OM)

@@ -23,7 +23,12 @@ reports that share as ``out_of_plane_fraction`` and drops it (plane stress).
 - observation (5,): ee rotation about x from the ready pose (rad), ee y and z (world, m),
   handle angle (down > 0), door angle (open > 0), rad;
 - reward: theta_door / theta_target (paper eq. OD_TASK_reward); success (terminated) at
-  30 deg; T = 6 steps.
+  30 deg; T = 6 steps. With ``success_bonus`` (default), the success step's reward also
+  counts the steps the episode no longer runs, (1 + T - t) theta_door / theta_target: the
+  return of holding the door there to the end of the horizon. With the per-step reward
+  alone, ending the episode forfeits the steps left, and SAC learnt to hold the door just
+  short of the target (final angle median 0.46 rad against 0.52, 1-2% success after
+  2,500 episodes, where random actions succeed 8% of the time).
 """
 
 from dataclasses import dataclass, field
@@ -103,6 +108,7 @@ class DoorOpeningConfig(TaskConfig):
     plate_x_m: float = 0.50
     lever_in_tool_m: Optional[Tuple[float, float]] = None
     ready_angle_rad: Optional[float] = None
+    success_bonus: bool = True
     randomization: DoorRandomization = field(default_factory=DoorRandomization)
 
     def __post_init__(self):
@@ -290,7 +296,10 @@ class DoorOpeningEnv(ToolTaskEnv):
         self._done = success or truncated
         info = {'loads': loads, 'task_success': bool(success),
                 'ee_wrench': wrench, 'params': dict(self.params)}
-        return obs, door / cfg.target_angle_rad, bool(success), bool(truncated), info
+        reward = door / cfg.target_angle_rad
+        if success and cfg.success_bonus:
+            reward *= 1 + cfg.max_episode_steps - self._steps
+        return obs, reward, bool(success), bool(truncated), info
 
     def _obs(self) -> np.ndarray:
         pos, rot = self.robot.tool_pose()

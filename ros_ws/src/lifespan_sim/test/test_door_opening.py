@@ -81,3 +81,21 @@ def test_bad_configs_are_refused():
         DoorOpeningConfig(max_rot_rad=-1.0)
     with pytest.raises(ValueError):
         DoorRandomization(tool_friction=(0.4, 0.2))
+
+
+@pytest.mark.parametrize('bonus', [True, False])
+def test_the_success_step_counts_the_steps_left_unless_asked_not_to(bonus):
+    env = DoorOpeningEnv(DoorOpeningConfig(success_bonus=bonus))
+    try:
+        env.reset(seed=0)
+        for t, action in enumerate(DOOR_STRATEGIES['press, pull and lift'], start=1):
+            obs, reward, terminated, truncated, info = env.step(action)
+            per_step = obs[4] / env.config.target_angle_rad
+            if terminated:
+                break
+            assert reward == pytest.approx(per_step)
+        assert terminated and info['task_success'] and t < env.config.max_episode_steps
+        left = 1 + env.config.max_episode_steps - t
+        assert reward == pytest.approx(per_step * (left if bonus else 1))
+    finally:
+        env.close()
