@@ -11,7 +11,7 @@ SHELL ["/bin/bash", "-c"]
 # ROS 2 Jazzy packages: the same names the PyPI-wheel environment installs
 # (env/requirements.in), here from the ROS apt repository.
 RUN apt-get update && apt-get install -y --no-install-recommends \
-    python3-pip python3-venv \
+    python3-pip python3-venv libusb-1.0-0 \
     ros-jazzy-ament-cmake \
     ros-jazzy-ament-cmake-core \
     ros-jazzy-ament-cmake-cppcheck \
@@ -109,6 +109,8 @@ RUN python3 -m venv --system-site-packages /opt/lifespan/venv \
         tensorboard \
         tqdm \
         rich \
+        ur-rtde \
+        pyrealsense2 \
         triangle \
         shapely \
         scikit-fem \

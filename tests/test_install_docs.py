@@ -28,6 +28,8 @@ PROVIDERS = {
     'rainflow': ('pip', 'rainflow'), 'gymnasium': ('pip', 'gymnasium'),
     'stable_baselines3': ('pip', 'stable-baselines3'), 'triangle': ('pip', 'triangle'),
     'skfem': ('pip', 'scikit-fem'), 'torch': ('pip', 'torch'),
+    'cv2': ('rosdep', 'python3-opencv'), 'pyrealsense2': ('pip', 'pyrealsense2'),
+    'rtde_control': ('pip', 'ur-rtde'), 'rtde_receive': ('pip', 'ur-rtde'),
 }
 PROJECT = {p.name for p in SRC.iterdir() if (p / 'package.xml').is_file()}
 LOCAL = {p.stem for p in (ROOT / 'tests').glob('*.py')}

@@ -16,6 +16,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-shapely</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
   <!-- from pip (no rosdep keys): pybullet, gymnasium -->
 
   <test_depend>python3-pytest</test_depend>
