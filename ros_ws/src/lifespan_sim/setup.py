@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sim_node = lifespan_sim.sim_node:main',
+            'hardware_node = lifespan_sim.hardware_node:main',
         ],
     },
 )

@@ -128,9 +128,13 @@ class RosTransport:
         if not reply.success:
             raise TransportError('step refused: %s' % reply.message)
         f, t = reply.ee_wrench.force, reply.ee_wrench.torque
+        try:            # a step may record no loads (hardware_node has no contact sensing)
+            loads = history_from_msgs(reply.loads, min_samples=0)
+        except ValueError as exc:
+            raise TransportError('the step reply has malformed loads: %s' % exc) from exc
         return StepResult(np.asarray(reply.observation, dtype=float), float(reply.task_reward),
                           bool(reply.terminated), bool(reply.truncated),
-                          bool(reply.task_success), history_from_msgs(reply.loads),
+                          bool(reply.task_success), loads,
                           np.array([f.x, f.y, f.z, t.x, t.y, t.z], dtype=float))
 
     def estimate_rul(self, history) -> float:

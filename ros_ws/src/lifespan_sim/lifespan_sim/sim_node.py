@@ -37,6 +37,23 @@ TASKS = {
 }
 
 
+def fill_step_response(reply, response) -> bool:
+    """Copy a :class:`~lifespan_sim.sim_service.StepReply` into a StepEpisode response."""
+    response.success, response.message = bool(reply.success), str(reply.message)
+    if not reply.success:
+        return False
+    response.observation = [float(v) for v in reply.observation]
+    response.task_reward = float(reply.task_reward)
+    response.terminated = bool(reply.terminated)
+    response.truncated = bool(reply.truncated)
+    response.task_success = bool(reply.task_success)
+    response.loads = history_to_msgs(reply.loads)
+    w = [float(v) for v in reply.wrench]
+    response.ee_wrench = Wrench(force=Vector3(x=w[0], y=w[1], z=w[2]),
+                                torque=Vector3(x=w[3], y=w[4], z=w[5]))
+    return True
+
+
 def _range(lo: float, hi: float, text: str) -> ParameterDescriptor:
     return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
         FloatingPointRange(from_value=float(lo), to_value=float(hi))])
@@ -179,18 +196,8 @@ class SimNode(Node):
 
     def _on_step(self, request, response):
         reply = self.sim.step(list(request.action))
-        response.success, response.message = bool(reply.success), str(reply.message)
-        if not reply.success:
+        if not fill_step_response(reply, response):
             return response
-        response.observation = reply.observation
-        response.task_reward = float(reply.task_reward)
-        response.terminated = bool(reply.terminated)
-        response.truncated = bool(reply.truncated)
-        response.task_success = bool(reply.task_success)
-        response.loads = history_to_msgs(reply.loads)
-        w = reply.wrench
-        response.ee_wrench = Wrench(force=Vector3(x=w[0], y=w[1], z=w[2]),
-                                    torque=Vector3(x=w[3], y=w[4], z=w[5]))
         try:
             self._publish(response)
         except Exception as exc:  # noqa: B902 - the step happened: its reply must go out
