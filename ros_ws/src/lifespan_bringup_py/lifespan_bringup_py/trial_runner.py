@@ -1,0 +1,141 @@
+"""
+``lifespan-trial``: run a trained policy until the tool breaks, counting its executions.
+
+The policy (a ``checkpoint.zip``) runs through the robot node's ``reset`` / ``step``
+(``hardware_node``, or ``sim_node`` for a simulated trial), one execution after another,
+with the deterministic policy. Every finished execution is appended to the trial log
+(``--log``, JSON lines, fsync'ed): a killed or crashed trial resumes with the next
+execution when started again with the same log. The tool is judged broken by
+``--failures-in-row`` task failures in a row, a wrench signature drop
+(``--drop-fraction`` of the first ``--window`` executions' mean peak TCP force), or the
+operator (``--ask-operator``: asked on the terminal after each failed execution). In the
+sim, ``--record SERVICE`` (fea_node's ``/fea_node/record_execution``, with its
+``ledger_path`` set) adds each execution to the damage ledger, and the log keeps the
+predicted executions left beside the count. ``--report LOG [LOG ...]`` prints the
+executions-to-failure table of finished trials.
+"""
+
+import argparse
+import sys
+
+from lifespan_bringup_py.trial import describe, FailureRule, report, run_trial, summary, \
+    TrialLog
+
+
+def execution(env, sac, with_history: bool = False):
+    """Return ``execute()`` for run_trial: one deterministic episode through ``env``."""
+    import numpy as np
+
+    def execute():
+        obs, _ = env.reset()
+        done, steps, peak = False, 0, 0.0
+        while not done:
+            obs, _, terminated, truncated, info = env.step(
+                sac.predict(obs, deterministic=True)[0])
+            steps += 1
+            wrench = np.asarray(info.get('ee_wrench', np.zeros(6)), dtype=float)
+            peak = max(peak, float(np.linalg.norm(wrench[:3])))
+            done = terminated or truncated
+        row = {'success': bool(info.get('task_success', False)), 'steps': steps,
+               'peak_force_n': peak}
+        if 'transport_error' in info:
+            row['error'] = info['transport_error']
+        if with_history:
+            row['history'] = env.unwrapped.load_history() if 'transport_error' not in info \
+                else None
+        return row
+    return execute
+
+
+def recorder(client, tool: str, timeout_s: float = 60.0):
+    """Return record(history) -> ledger figures over fea_node's ~/record_execution."""
+    from lifespan_interfaces.srv import RecordExecution
+    from lifespan_tools.guard import call
+    from lifespan_tools.messages import history_to_msgs
+
+    def record(history):
+        reply = call(client, RecordExecution.Request(tool=tool,
+                                                     history=history_to_msgs(history)),
+                     timeout_s)
+        if not reply.success:
+            return {'ledger_error': reply.message}
+        return {'ledger_executions': int(reply.executions), 'episode_rul': reply.episode_rul,
+                'accumulated_damage': reply.accumulated_damage,
+                'executions_left': reply.executions_left, 'ledger_broken': reply.broken}
+    return record
+
+
+def main(argv=None) -> int:
+    """Command-line entry (``lifespan-trial``)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--checkpoint')
+    parser.add_argument('--log', help='trial log (JSON lines); resumed if it exists')
+    parser.add_argument('--method', default='', help="for the report ('' = the checkpoint's)")
+    parser.add_argument('--record', default='', help="fea_node's record_execution service")
+    parser.add_argument('--failures-in-row', type=int, default=3)
+    parser.add_argument('--drop-fraction', type=float, default=0.5)
+    parser.add_argument('--window', type=int, default=5)
+    parser.add_argument('--ask-operator', action='store_true')
+    parser.add_argument('--max-executions', type=int, default=10_000)
+    parser.add_argument('--timeout-s', type=float, default=60.0)
+    parser.add_argument('--report', nargs='+', metavar='LOG', help='print the table, exit')
+    args = parser.parse_args(argv)
+    if args.report:
+        print(report([summary(TrialLog(p)) for p in args.report]))
+        return 0
+    if not args.checkpoint or not args.log:
+        parser.error('--checkpoint and --log are needed (or --report)')
+    try:
+        rule = FailureRule(args.failures_in_row, args.drop_fraction, args.window,
+                           args.ask_operator, args.max_executions)
+    except ValueError as exc:
+        parser.error(str(exc))
+    import rclpy
+    from lifespan_interfaces.srv import RecordExecution
+    from lifespan_policy import checkpoint
+    from lifespan_policy.learner_node import graph_env, spin_in_thread
+    from rclpy.node import Node
+    try:
+        sac, state = checkpoint.load_policy(args.checkpoint)
+    except checkpoint.CheckpointError as exc:
+        print('lifespan-trial: %s' % exc, file=sys.stderr)
+        return 2
+    config = state.get('config') or {}
+    rclpy.init()
+    node = Node('trial_runner')
+    executor = spin_in_thread(node)
+    try:
+        p = {'task': config.get('task', 'object_moving'), 'tool': config.get('tool', 'tool1'),
+             'reset_service': 'reset', 'step_service': 'step', 'rul_service': 'estimate_rul',
+             'service_timeout_s': args.timeout_s, 'retries': 2}
+        env, transport = graph_env(node, p, estimator=False)
+        transport.wait(args.timeout_s, rul=False)
+        record = None
+        if args.record:
+            client = node.create_client(RecordExecution, args.record)
+            if not client.wait_for_service(timeout_sec=args.timeout_s):
+                raise RuntimeError('no service %s' % args.record)
+            record = recorder(client, p['tool'], args.timeout_s)
+        log = TrialLog(args.log, describe(task=p['task'], tool=p['tool'],
+                                          method=args.method or config.get('method', '?'),
+                                          checkpoint=args.checkpoint))
+        if log.rows:
+            print('resuming after execution %d' % len(log.rows), file=sys.stderr)
+
+        def confirm(question):
+            return input(question + ' [y/N] ').strip().lower() in ('y', 'yes')
+        result = run_trial(execution(env, sac, record is not None), log, rule, confirm,
+                           record, lambda line: print(line, file=sys.stderr))
+    except (RuntimeError, ValueError, OSError) as exc:
+        print('lifespan-trial: %s' % exc, file=sys.stderr)
+        return 2
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(result)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""The trial runner's core: failure rules, a log that loses no count, the report."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+from lifespan_bringup_py.trial import describe, FailureRule, report, run_trial, TrialLog
+import numpy as np
+import pytest
+
+CHILD = """
+import sys, time
+from lifespan_bringup_py.trial import FailureRule, run_trial, TrialLog
+log = TrialLog(sys.argv[1], {'task': 'object_moving', 'tool': 'tool1', 'method': 'ours'})
+def execute():
+    time.sleep(0.004)
+    return {'success': True, 'peak_force_n': 10.0, 'steps': 8}
+run_trial(execute, log, FailureRule(max_executions=int(sys.argv[2])))
+"""
+
+
+def test_a_trial_killed_again_and_again_loses_and_doubles_no_count(tmp_path):
+    path, total = tmp_path / 'trial.jsonl', 2500
+    rng = np.random.default_rng(0)
+    kills = 0
+    for _ in range(6):
+        child = subprocess.Popen([sys.executable, '-c', CHILD, str(path), str(total)])
+        time.sleep(float(rng.uniform(0.6, 1.6)))
+        if child.poll() is None:
+            child.send_signal(signal.SIGKILL)
+            kills += 1
+        child.wait()
+    assert kills >= 3
+    log = TrialLog(path, {'task': 'object_moving', 'tool': 'tool1', 'method': 'ours'})
+    before = len(log.rows)
+    run_trial(lambda: {'success': True, 'peak_force_n': 10.0}, log,
+              FailureRule(max_executions=total))
+    numbers = [r['execution'] for r in TrialLog(path).rows]
+    assert numbers == list(range(1, total + 1))
+    assert 0 < before < total
+    assert TrialLog(path).stopped == 'max_executions (%d) reached' % total
+    assert not TrialLog(path).broken
+
+
+def test_a_torn_last_line_is_not_counted(tmp_path):
+    path = tmp_path / 't.jsonl'
+    log = TrialLog(path, {'tool': 'tool1'})
+    log.add({'execution': 1, 'success': True})
+    with open(path, 'a') as fh:
+        fh.write('{"execution": 2, "succ')
+    again = TrialLog(path)
+    assert [r['execution'] for r in again.rows] == [1]
+    again.add({'execution': 2, 'success': True})
+    assert [json.loads(x)['execution'] for x in path.read_text().splitlines()[1:]] == [1, 2]
+    with pytest.raises(ValueError, match='another trial'):
+        TrialLog(path, {'tool': 'tool2'})
+
+
+def test_three_failures_in_a_row_break_the_tool():
+    outcomes = iter([True, False, True, False, False, False, True])
+    rows = []
+
+    class Log(TrialLog):
+        def __init__(self):
+            self.rows, self.broken, self.stopped, self.description = rows, '', '', {}
+
+        def _append(self, entry):
+            pass
+    s = run_trial(lambda: {'success': next(outcomes)}, Log())
+    assert s['executions'] == 6 and s['successful_executions'] == 2
+    assert s['broken'] == '3 task failures in a row'
+
+
+def test_a_wrench_signature_drop_and_the_operator_break_the_tool(tmp_path):
+    rule = FailureRule(window=3, drop_fraction=0.5)
+    rows = [{'execution': i + 1, 'success': True, 'peak_force_n': f}
+            for i, f in enumerate([20, 21, 19, 18, 9, 8, 7])]
+    assert rule.broken(rows[:6]) == ''
+    assert 'wrench signature drop' in rule.broken(rows)
+    asked = []
+    op = FailureRule(ask_operator=True)
+    failed = [{'execution': 1, 'success': False}]
+    assert op.broken(failed, lambda q: asked.append(q) or True).startswith('the operator')
+    assert 'execution 1 failed' in asked[0]
+    assert op.broken(failed, lambda q: False) == ''
+    with pytest.raises(ValueError):
+        FailureRule(drop_fraction=1.5)
+
+
+def test_the_report_puts_the_ledger_prediction_beside_the_count(tmp_path):
+    summaries = []
+    for k, count in enumerate((10, 14)):
+        description = describe(task='object_moving', tool='tool1', method='ours')
+        log = TrialLog(tmp_path / ('%d.jsonl' % k), description)
+        outcomes = iter([True] * count + [False] * 3)
+        s = run_trial(lambda: {'success': next(outcomes)}, log)
+        s['predicted_executions_left'] = 2.0
+        summaries.append(s)
+    table = report(summaries)
+    assert '| object_moving | tool1 | ours | 2 | 12.0 ± 2.0 | 14 |' in table
