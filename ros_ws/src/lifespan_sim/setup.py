@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'sim_node = lifespan_sim.sim_node:main',
             'hardware_node = lifespan_sim.hardware_node:main',
+            'lifespan-calibrate = lifespan_sim.hardware.calibrate:main',
         ],
     },
 )

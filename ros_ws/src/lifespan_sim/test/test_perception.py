@@ -134,3 +134,29 @@ def test_image_files_are_a_camera_source(tmp_path):
         source.read()
     with pytest.raises(IOError, match='no more'):
         source.read()
+
+
+def test_the_calibration_command_writes_a_homography_that_finds_the_object(tmp_path):
+    import yaml
+    from lifespan_sim.hardware.calibrate import main
+    canvas, board = table_scene((0.31, 0.17))
+    image = camera_view(canvas, 100)
+    cv2.imwrite(str(tmp_path / 'board.png'), image)
+    (tmp_path / 'board.yaml').write_text(yaml.safe_dump(
+        {k: [list(c) for c in v] for k, v in board.items()}))
+    out = tmp_path / 'table.json'
+    assert main(['--image', str(tmp_path / 'board.png'), '--board', str(tmp_path / 'board.yaml'),
+                 '--out', str(out)]) == 0
+    x, y = TablePlane.load(out).to_table(*red_dot(image))
+    assert math.hypot(x - 0.31, y - 0.17) < 2e-3
+    (tmp_path / 'bad.yaml').write_text('0: [[0, 0], [1, 0]]\n')
+    assert main(['--image', str(tmp_path / 'board.png'), '--board', str(tmp_path / 'bad.yaml'),
+                 '--out', str(tmp_path / 'x.json')]) == 2
+    # One corner measured 10 mm off (a whole marker off would be absorbed: 4 markers fix a
+    # homography; see the checklist).
+    wrong = {k: [list(c) for c in v] for k, v in board.items()}
+    wrong[0][2] = [wrong[0][2][0] + 0.01, wrong[0][2][1]]
+    (tmp_path / 'wrong.yaml').write_text(yaml.safe_dump(wrong))
+    assert main(['--image', str(tmp_path / 'board.png'), '--board', str(tmp_path / 'wrong.yaml'),
+                 '--out', str(tmp_path / 'y.json')]) == 2
+    assert not (tmp_path / 'y.json').exists()
