@@ -39,8 +39,20 @@ def test_policy_node_runs_a_sim_policy_on_the_fake_robot(ros_context, tmp_path):
     assert [c[0] for c in hw.fake.commands][-2:] == ['servoStop', 'stopScript']  # closed
 
 
+def test_with_no_robot_configured_it_serves_and_says_why(ros_context):
+    from lifespan_interfaces.srv import ResetEpisode, StepEpisode
+    g = Spinning(ros_context, HardwareNode(context=ros_context))
+    try:
+        reply = g.call(g.client(ResetEpisode, 'reset'), ResetEpisode.Request(seed=0))
+        assert not reply.success and 'robot_ip' in reply.message
+        reply = g.call(g.client(StepEpisode, 'step'), StepEpisode.Request(action=[0.0, 0.0]))
+        assert not reply.success and 'robot_ip' in reply.message
+    finally:
+        g.close()
+
+
 @pytest.mark.parametrize('params, match', [
-    ({}, 'robot_ip'), ({'robot_ip': '10.0.0.2'}, 'calibration_file'),
+    ({'robot_ip': '10.0.0.2'}, 'calibration_file'),
     ({'task': 'door_opening', 'fake_robot': True}, 'object_moving only')])
 def test_bad_hardware_parameters_are_refused(ros_context, params, match):
     with pytest.raises(ValueError, match=match):

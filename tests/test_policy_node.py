@@ -61,8 +61,13 @@ def test_policy_node_executions_equal_the_in_process_evaluation(ros_context, tmp
 def test_bad_policy_parameters_are_refused(ros_context, tmp_path, trained):
     run_dir = trained[0]
     good = str(run_dir / 'checkpoint.zip')
-    with pytest.raises(ValueError, match='checkpoint'):
-        PolicyNode(context=ros_context)
+    idle = PolicyNode(context=ros_context)          # no checkpoint: it idles, and says why
+    try:
+        assert idle.sac is None
+        with pytest.raises(ValueError, match='no checkpoint'):
+            idle.execute()
+    finally:
+        idle.destroy_node()
     with pytest.raises(ValueError, match='cannot read'):
         PolicyNode(context=ros_context, parameter_overrides=[
             Parameter('checkpoint', value=str(tmp_path / 'missing.zip'))])

@@ -21,6 +21,7 @@ needs the RUL only, and warns once if the reply carries a damage map.
 
 import sys
 import threading
+import time
 
 from lifespan_interfaces.srv import EstimateRul, ResetEpisode, StepEpisode
 from lifespan_policy.graph_env import GraphTaskEnv, StepResult, TransportError
@@ -31,6 +32,7 @@ from lifespan_tools.messages import history_from_msgs, history_to_msgs
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -98,11 +100,22 @@ class RosTransport:
         self._warned_map = False
 
     def wait(self, timeout_s: float, rul: bool = True) -> None:
-        """Wait for the services; TransportError naming the missing ones."""
+        """Wait for the services; TransportError naming the missing ones (or a shutdown)."""
         clients = [self.reset_client, self.step_client] + ([self.rul_client] if rul else [])
-        missing = [c.srv_name for c in clients if not c.wait_for_service(timeout_sec=timeout_s)]
-        if missing:
-            raise TransportError('no service %s after %g s' % (', '.join(missing), timeout_s))
+        deadline = time.monotonic() + timeout_s
+        while True:
+            if not self.node.context.ok():
+                raise TransportError('shut down while waiting for the services')
+            try:
+                missing = [c.srv_name for c in clients if not c.service_is_ready()]
+            except RCLError as exc:             # the context went away under us
+                raise TransportError('shut down while waiting for the services') from exc
+            if not missing:
+                return
+            if time.monotonic() >= deadline:
+                raise TransportError('no service %s after %g s' % (', '.join(missing),
+                                                                   timeout_s))
+            time.sleep(0.05)
 
     def _call(self, client, request, retries: int):
         for attempt in range(retries + 1):
@@ -207,7 +220,13 @@ def spin_in_thread(node: Node):
     """Spin ``node`` on a SingleThreadedExecutor in a daemon thread; return the executor."""
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
+
+    def spin():
+        try:
+            executor.spin()
+        except ExternalShutdownException:   # SIGINT / SIGTERM: the main thread ends the run
+            pass
+    threading.Thread(target=spin, daemon=True).start()
     return executor
 
 
@@ -220,10 +239,13 @@ def run_node(node_cls, work, args=None) -> int:
         executor = spin_in_thread(node)
         work(node)
     except (KeyboardInterrupt, ExternalShutdownException):
-        rc = 130
+        rc = 0                              # shut down on request (SIGINT / SIGTERM)
     except (ValueError, TransportError, OSError, ParameterException) as exc:
-        print('%s: %s' % (node_cls.__name__, exc), file=sys.stderr)
-        rc = 2
+        if node is not None and not node.context.ok():
+            rc = 0                          # the wait ended because of the shutdown
+        else:
+            print('%s: %s' % (node_cls.__name__, exc), file=sys.stderr)
+            rc = 2
     finally:
         if executor is not None:
             executor.shutdown()

@@ -6,7 +6,8 @@ then runs ``executions`` episodes through the ``reset`` / ``step`` services of `
 or ``hardware_node`` with the deterministic policy (or a sampled one), asks ``fea_node``
 for each execution's RUL, logs one line per execution and a summary, writes the rows and
 the summary (:func:`lifespan_policy.evaluate.summarize`) to ``output`` (JSON, atomically)
-and exits. ``task`` and ``tool`` default to the checkpoint's run.
+and exits. ``task`` and ``tool`` default to the checkpoint's run. Started without a
+checkpoint, it says so and idles until shut down.
 
 Calls are made from the main thread while the node spins in its own (as in learner_node):
 timeouts are bounded, ``reset`` and ``estimate_rul`` are retried, ``step`` never is.
@@ -16,6 +17,7 @@ import json
 import math
 import pathlib
 import sys
+import time
 
 from lifespan_policy import checkpoint
 from lifespan_policy.evaluate import run_episodes, summarize
@@ -46,8 +48,12 @@ class PolicyNode(Node):
         self.p = declare(self, graph)
         self.p.update(declare(self, POLICY_PARAMETERS))
         p = self.p
+        self.sac = None
         if not p['checkpoint']:
-            raise ValueError('the checkpoint parameter must name a checkpoint.zip')
+            # Started with no arguments: nothing to run, said once, and the node idles.
+            self.get_logger().error('no checkpoint: set the checkpoint parameter to a '
+                                    "run's checkpoint.zip (-p checkpoint:=PATH)")
+            return
         self.sac, state = checkpoint.load_policy(p['checkpoint'])
         config = state.get('config') or {}
         for key in ('task', 'tool'):
@@ -69,6 +75,8 @@ class PolicyNode(Node):
     def execute(self):
         """Wait for the services, run the executions; return ``(rows, summary)``."""
         p = self.p
+        if self.sac is None:
+            raise ValueError('no checkpoint: set the checkpoint parameter')
         self.transport.wait(float(p['wait_for_services_s']), rul=bool(p['estimate_rul']))
         log = self.get_logger()
         log.info('running %s for %d executions on %s %s' % (
@@ -103,7 +111,14 @@ def main(args=None) -> int:
     """Run the executions and exit (see the module docstring)."""
     import torch
     torch.set_num_threads(1)
-    return run_node(PolicyNode, lambda node: node.execute(), args)
+
+    def work(node):
+        if node.sac is None:                # no checkpoint given: idle until shut down
+            while node.context.ok():
+                time.sleep(0.2)
+        else:
+            node.execute()
+    return run_node(PolicyNode, work, args)
 
 
 if __name__ == '__main__':

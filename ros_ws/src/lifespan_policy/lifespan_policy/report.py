@@ -150,7 +150,11 @@ def plot_bars(grouped: Dict, path: pathlib.Path) -> None:
         ax.set_xticklabels(methods, rotation=20)
         ax.set_ylabel('RUL (executions), evaluation trials')
         ax.set_title('%s, %s' % key)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        else:
+            ax.text(0.5, 0.5, 'no positive RUL to draw\n(the tool broke in every trial)',
+                    ha='center', transform=ax.transAxes)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -190,7 +194,11 @@ def plot_training(grouped: Dict, runs_dir: pathlib.Path, path: pathlib.Path,
         ax.set_xlabel('training episode')
         ax.set_ylabel('log10 RUL, successful episodes (rolling median of %d)' % window)
         ax.set_title('%s, %s' % key)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        else:
+            ax.text(0.5, 0.5, 'no successful episode with a positive RUL',
+                    ha='center', transform=ax.transAxes)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -16,6 +16,7 @@ On shutdown (SIGINT/SIGTERM) the arm is stopped in ``finally`` (``servoStop``,
 """
 
 import pathlib
+import sys
 
 from geometry_msgs.msg import Point, PoseStamped, WrenchStamped
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
@@ -68,9 +69,10 @@ class HardwareNode(Node):
             table.attach(self.fake)
             control, receive, camera = self.fake.control(), self.fake.receive(), table.source()
             plane = TablePlane.calibrate(table.render(), table.board)
+        elif not p['robot_ip']:
+            # Started with no arguments: no robot to drive; reset and step say why.
+            control = None
         else:
-            if not p['robot_ip']:
-                raise ValueError('set robot_ip (or fake_robot:=true for a dry run)')
             if not p['calibration_file']:
                 raise ValueError('set calibration_file (the table homography)')
             plane = TablePlane.load(p['calibration_file'])
@@ -80,17 +82,28 @@ class HardwareNode(Node):
             control = rtde_control.RTDEControlInterface(p['robot_ip'])
             receive = rtde_receive.RTDEReceiveInterface(p['robot_ip'])
             camera = RealSenseColor()
-        self.service = HardwareService(UrArm(control, receive, envelope), camera, plane,
-                                       HardwareObjectMovingConfig())
+        self.why = ''
+        if control is None:
+            self.service = None
+            self.why = 'no robot configured: set robot_ip and calibration_file ' \
+                '(or fake_robot:=true for a dry run)'
+            self.get_logger().error(self.why + '; reset and step answer success=false')
+        else:
+            self.service = HardwareService(UrArm(control, receive, envelope), camera, plane,
+                                           HardwareObjectMovingConfig())
         self.guard = CallbackGuard(self.get_logger())
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
         self.state_pub = self.create_publisher(PoseStamped, '~/object_pose', 10)
         self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
         self.get_logger().info('hardware_node serving object_moving (%s)' % (
-            'dry run: fake robot, synthetic camera' if p['fake_robot'] else p['robot_ip']))
+            'dry run: fake robot, synthetic camera' if p['fake_robot'] else
+            p['robot_ip'] or 'no robot'))
 
     def _on_reset(self, request, response):
+        if self.service is None:
+            response.success, response.message = False, self.why
+            return response
         ok, message, obs = self.service.reset(int(request.seed))
         response.success, response.message = bool(ok), str(message)
         response.observation = [float(v) for v in obs]
@@ -99,6 +112,9 @@ class HardwareNode(Node):
         return response
 
     def _on_step(self, request, response):
+        if self.service is None:
+            response.success, response.message = False, self.why
+            return response
         reply = self.service.step(list(request.action))
         if not fill_step_response(reply, response):
             self.get_logger().error(reply.message)
@@ -118,26 +134,29 @@ class HardwareNode(Node):
 
     def destroy_node(self):
         """Stop the arm, then destroy the node."""
-        self.service.close()                # UrArm.stop: each call tried, never raises
+        if self.service is not None:
+            self.service.close()            # UrArm.stop: each call tried, never raises
         return super().destroy_node()
 
 
-def main(args=None):
-    """Serve until shut down; the arm is stopped in ``finally``."""
+def main(args=None) -> int:
+    """Serve until shut down; the arm is stopped in ``finally``. Bad parameters: exit 2."""
     rclpy.init(args=args)
-    node = None
+    node, rc = None, 0
     try:
         node = HardwareNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError, RobotFault, RuntimeError) as exc:
-        print('hardware_node: %s' % exc)
+        print('hardware_node: %s' % exc, file=sys.stderr)
+        rc = 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    return rc
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
