@@ -437,9 +437,10 @@ def fast_max_damage(model: ToolModel, history: LoadHistory, first_batch: int = 8
     rest = rest[bounds[rest] > best]
     if len(rest) > tighten_above and model.config.measure != 'von_mises':
         tight = series_bounds(model, wmat, rows, elements=rest)
-        rest = rest[np.argsort(-tight, kind='stable')]
+        order = np.argsort(-tight, kind='stable')
+        rest = rest[order]
         bounds = bounds.copy()
-        bounds[rest] = np.minimum(bounds[rest], np.sort(tight)[::-1])
+        bounds[rest] = np.minimum(bounds[rest], tight[order])
         rest = rest[bounds[rest] > best]
         if len(rest) > first_batch:         # the most promising first: a higher best
             evaluate(rest[:first_batch])

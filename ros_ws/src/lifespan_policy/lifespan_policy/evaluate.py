@@ -72,6 +72,7 @@ def summarize(rows: List[Dict]) -> Dict:
     finite = rul[np.isfinite(rul)]
     alive = finite[finite > 0]
     measure = np.array([r['task_measure'] for r in rows], dtype=float)
+    measure = measure[np.isfinite(measure)]
 
     def stat(fn, values):
         return float(fn(values)) if len(values) else None
@@ -83,8 +84,8 @@ def summarize(rows: List[Dict]) -> Dict:
         'rul_geomean': float(np.exp(np.mean(np.log(alive)))) if len(alive) else None,
         'rul_refused': int(np.sum(~np.isfinite(rul))),
         'broke_in_one_execution': int(np.sum(finite <= 0)),
-        'task_measure_mean': stat(np.nanmean, measure[np.isfinite(measure)]),
-        'task_measure_std': stat(np.nanstd, measure[np.isfinite(measure)]),
+        'task_measure_mean': stat(np.mean, measure),
+        'task_measure_std': stat(np.std, measure),
     }
 
 

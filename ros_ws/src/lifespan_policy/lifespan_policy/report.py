@@ -123,6 +123,14 @@ def markdown(table: Dict) -> str:
     return '\n'.join(lines)
 
 
+def _legend_or(ax, empty: str) -> None:
+    """Draw the legend, or ``empty`` in the middle of a panel with nothing drawn."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, empty, ha='center', transform=ax.transAxes)
+
+
 def plot_bars(grouped: Dict, path: pathlib.Path) -> None:
     """Draw ``rul_bars.png`` (module docstring)."""
     keys = sorted(grouped)
@@ -150,11 +158,7 @@ def plot_bars(grouped: Dict, path: pathlib.Path) -> None:
         ax.set_xticklabels(methods, rotation=20)
         ax.set_ylabel('RUL (executions), evaluation trials')
         ax.set_title('%s, %s' % key)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
-        else:
-            ax.text(0.5, 0.5, 'no positive RUL to draw\n(the tool broke in every trial)',
-                    ha='center', transform=ax.transAxes)
+        _legend_or(ax, 'no positive RUL to draw\n(the tool broke in every trial)')
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -194,11 +198,7 @@ def plot_training(grouped: Dict, runs_dir: pathlib.Path, path: pathlib.Path,
         ax.set_xlabel('training episode')
         ax.set_ylabel('log10 RUL, successful episodes (rolling median of %d)' % window)
         ax.set_title('%s, %s' % key)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
-        else:
-            ax.text(0.5, 0.5, 'no successful episode with a positive RUL',
-                    ha='center', transform=ax.transAxes)
+        _legend_or(ax, 'no successful episode with a positive RUL')
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

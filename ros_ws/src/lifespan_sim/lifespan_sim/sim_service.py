@@ -90,14 +90,10 @@ class SimService:
             return self._step(action)
 
     def _step(self, action) -> StepReply:
-        if not self._ready:
-            return StepReply(False, 'no episode in progress: call reset first')
         a = list(action)
-        if len(a) != self.action_size:
-            return StepReply(False, 'action must have %d values, got %d'
-                             % (self.action_size, len(a)))
-        if not all(math.isfinite(v) for v in a):
-            return StepReply(False, 'action contains NaN or Inf')
+        problem = step_problem(self._ready, a, self.action_size)
+        if problem:
+            return StepReply(False, problem)
         try:
             obs, reward, terminated, truncated, info = self.env.step(np.asarray(a, float))
             observation = _finite(obs, 'observation')
@@ -113,6 +109,17 @@ class SimService:
             self._ready = False
         return StepReply(True, '', observation, reward, bool(terminated), bool(truncated),
                          bool(info.get('task_success', False)), loads, wrench)
+
+
+def step_problem(ready: bool, action: List[float], size: int) -> str:
+    """Return why a ``step`` request cannot be served ('' if it can): no episode, bad action."""
+    if not ready:
+        return 'no episode in progress: call reset first'
+    if len(action) != size:
+        return 'action must have %d values, got %d' % (size, len(action))
+    if not all(math.isfinite(v) for v in action):
+        return 'action contains NaN or Inf'
+    return ''
 
 
 def _finite(values, what: str) -> List[float]:

@@ -28,7 +28,7 @@ from typing import Tuple
 from lifespan_sim.hardware.arm import RobotFault
 from lifespan_sim.hardware.envelope import EnvelopeError
 from lifespan_sim.hardware.perception import red_dot, Tracking
-from lifespan_sim.sim_service import StepReply
+from lifespan_sim.sim_service import step_problem, StepReply
 from lifespan_tools.history import LoadHistory
 import numpy as np
 
@@ -124,14 +124,10 @@ class HardwareService:
 
     def step(self, action) -> StepReply:
         """Move by one action for one control period; misuse or a fault: success=False."""
-        if not self._ready:
-            return StepReply(False, 'no episode in progress: call reset first')
         a = list(action)
-        if len(a) != self.action_size:
-            return StepReply(False, 'action must have %d values, got %d'
-                             % (self.action_size, len(a)))
-        if not all(math.isfinite(v) for v in a):
-            return StepReply(False, 'action contains NaN or Inf')
+        problem = step_problem(self._ready, a, self.action_size)
+        if problem:
+            return StepReply(False, problem)
         cfg = self.config
         try:
             pose, _ = self.arm.state()
