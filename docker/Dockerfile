@@ -111,6 +111,7 @@ RUN python3 -m venv --system-site-packages /opt/lifespan/venv \
         rich \
         ur-rtde \
         pyrealsense2 \
+        ray \
         triangle \
         shapely \
         scikit-fem \

@@ -14,6 +14,7 @@
   <exec_depend>lifespan_sim</exec_depend>
   <exec_depend>lifespan_policy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
 
   <!-- the integration tests (top-level tests/) and the lint they run -->
   <test_depend>python3-pytest</test_depend>

@@ -24,6 +24,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'lifespan-bringup = lifespan_bringup_py.bringup:main',
             'lifespan-trial = lifespan_bringup_py.trial_runner:main',
         ],
     },

@@ -9,6 +9,7 @@ Nothing here imports rclpy; the node passes its logger and the reply types in.
 """
 
 import threading
+import time
 import traceback
 from typing import Callable, Set, Tuple
 
@@ -80,6 +81,10 @@ class CallbackGuard:
         return guarded
 
 
+#: how often a waiting call looks whether its context was shut down (s)
+_SLICE_S = 0.1
+
+
 def call(client, request, timeout_s: float = 60.0):
     """
     Call a service from outside the executor's thread and wait for the reply.
@@ -91,7 +96,14 @@ def call(client, request, timeout_s: float = 60.0):
     future = client.call_async(request)
     done = threading.Event()
     future.add_done_callback(lambda _: done.set())
-    if not done.wait(timeout_s):
-        client.remove_pending_request(future)
-        raise TimeoutError('no reply from %s within %g s' % (client.srv_name, timeout_s))
+    deadline = time.monotonic() + timeout_s
+    # Waits in slices so that a shutdown of the client's context ends the wait at once
+    # instead of after the whole timeout (the orchestrator stops a graph within 5 s).
+    while not done.wait(min(_SLICE_S, max(deadline - time.monotonic(), 0.0))):
+        if not client.context.ok():
+            client.remove_pending_request(future)
+            raise TimeoutError('no reply from %s: shut down' % client.srv_name)
+        if time.monotonic() >= deadline:
+            client.remove_pending_request(future)
+            raise TimeoutError('no reply from %s within %g s' % (client.srv_name, timeout_s))
     return future.result()

@@ -2,6 +2,7 @@
 
 import json
 import math
+import time
 
 from lifespan_tools.atomic import atomic_write
 from lifespan_tools.guard import call, CallbackGuard
@@ -118,21 +119,44 @@ def test_guard_answers_failure_and_logs_the_traceback_once():
     assert guard.failures == 5
 
 
+class _Context:
+    def __init__(self, up: bool):
+        self.up = up
+
+    def ok(self):
+        return self.up
+
+
+class _SilentClient:
+    """A client whose replies never come."""
+
+    srv_name = '/nobody'
+
+    def __init__(self, up: bool = True):
+        self.context = _Context(up)
+        self.removed = False
+
+    def call_async(self, request):
+        class Future:
+            def add_done_callback(self, fn):
+                pass
+        return Future()
+
+    def remove_pending_request(self, future):
+        self.removed = True
+
+
 def test_call_times_out_with_the_service_name():
-    class Future:
-        def add_done_callback(self, fn):
-            pass
-
-    class Client:
-        srv_name = '/nobody'
-        removed = False
-
-        def call_async(self, request):
-            return Future()
-
-        def remove_pending_request(self, future):
-            self.removed = True
-    client = Client()
-    with pytest.raises(TimeoutError, match='/nobody'):
+    client = _SilentClient()
+    with pytest.raises(TimeoutError, match='/nobody within'):
         call(client, object(), timeout_s=0.01)
+    assert client.removed
+
+
+def test_call_ends_at_once_when_its_context_is_shut_down():
+    client = _SilentClient(up=False)
+    t0 = time.monotonic()
+    with pytest.raises(TimeoutError, match='/nobody: shut down'):
+        call(client, object(), timeout_s=60.0)
+    assert time.monotonic() - t0 < 5.0
     assert client.removed

@@ -1,0 +1,408 @@
+"""
+Start a graph of nodes from a :class:`~lifespan_bringup_py.graph_config.GraphConfig`.
+
+Two modes, one behaviour:
+
+- ``one_process``: every node is built in this process and spun by one
+  MultiThreadedExecutor (composition); the worker's job (``learner_node.train``,
+  ``policy_node.execute``) runs in its own thread.
+- ``processes``: every node is its installed executable (``ros2 run`` finds the same ones)
+  started with ``--ros-args --params-file`` and the namespace remap; the worker is the
+  last process.
+
+Either way the servers (robot node, fea_node) start first, the worker only once their
+services answer discovery, and the graph ends when the worker is done (a graph without a
+worker serves until it is stopped). SIGINT and SIGTERM stop it: the worker is told first
+(its pending calls end at once), then the servers, within :data:`STOP_S` seconds, after
+which anything left is killed and named. A node that dies, exits early or fails is named
+with its exit code, the rest are stopped, and :meth:`Graph.run` returns non-zero.
+
+Before anything starts, the parameters are checked against the nodes' own declarations:
+each kind is built once with its defaults in a private context, and every configured name,
+type and range is compared with what it declared (:func:`check_parameters`).
+"""
+
+import ctypes
+import importlib
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Callable, Dict, List, Optional
+
+from lifespan_bringup_py.graph_config import ConfigError, GraphConfig, KINDS
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.logging import get_logger_effective_level, LoggingSeverity, set_logger_level
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+import yaml
+
+#: the whole stop, from the request to the last node gone (s)
+STOP_S = 5.0
+#: defaults that keep the check's throw-away instances cheap
+_CHECK_OVERRIDES = {'fea_node': {'precompute_builtin': False}}
+_TYPE_NAMES = {Parameter.Type.BOOL: 'a bool', Parameter.Type.INTEGER: 'an integer',
+               Parameter.Type.DOUBLE: 'a number', Parameter.Type.STRING: 'a string',
+               Parameter.Type.STRING_ARRAY: 'a list of strings',
+               Parameter.Type.DOUBLE_ARRAY: 'a list of numbers',
+               Parameter.Type.INTEGER_ARRAY: 'a list of integers',
+               Parameter.Type.BOOL_ARRAY: 'a list of bools'}
+EXIT_OK, EXIT_DIED, EXIT_CONFIG = 0, 1, 2
+
+
+class NodeDied(RuntimeError):
+    """A node of the graph died, exited early or failed; the message names it."""
+
+
+def node_class(kind: str):
+    """Return the node class of ``kind`` (imported on demand)."""
+    module, _, name = KINDS[kind].target.partition(':')
+    return getattr(importlib.import_module(module), name)
+
+
+def declared_parameters(kinds) -> Dict[str, Dict[str, tuple]]:
+    """
+    Return, per kind, ``{name: (type, descriptor)}`` of the parameters it declares.
+
+    Each kind is built once with its defaults in a private context (its start-up log
+    silenced), then destroyed.
+    """
+    context = Context()
+    rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    schemas = {}
+    try:
+        for kind in kinds:
+            level = get_logger_effective_level(kind)
+            set_logger_level(kind, LoggingSeverity.FATAL)
+            node = None
+            try:
+                overrides = [Parameter(n, value=v)
+                             for n, v in _CHECK_OVERRIDES.get(kind, {}).items()]
+                node = node_class(kind)(context=context, parameter_overrides=overrides)
+                names = sorted(node._parameters)
+                schemas[kind] = {
+                    n: (node.get_parameter(n).type_, d)
+                    for n, d in zip(names, node.describe_parameters(names))}
+            finally:
+                if node is not None:
+                    node.destroy_node()
+                set_logger_level(kind, level)
+    finally:
+        rclpy.try_shutdown(context=context)
+    return schemas
+
+
+def _coerce(where: str, value, type_, descriptor):
+    """Return ``value`` as the declared type; ConfigError naming ``where`` otherwise."""
+    T = Parameter.Type
+    if type_ == T.DOUBLE and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if type_ == T.DOUBLE_ARRAY and isinstance(value, list) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        value = [float(v) for v in value]
+    try:
+        given = T.from_parameter_value(value)
+    except TypeError:
+        given = None
+    if given != type_:
+        raise ConfigError('%s must be %s, got %r' % (where, _TYPE_NAMES.get(type_, type_),
+                                                     value))
+    for r in descriptor.floating_point_range:
+        if not r.from_value <= value <= r.to_value:
+            raise ConfigError('%s must be in [%g, %g], got %r' % (where, r.from_value,
+                                                                 r.to_value, value))
+    for r in descriptor.integer_range:
+        if not r.from_value <= value <= r.to_value:
+            raise ConfigError('%s must be in [%d, %d], got %r' % (where, r.from_value,
+                                                                 r.to_value, value))
+    return value
+
+
+def check_parameters(config: GraphConfig, schemas=None) -> Dict[str, dict]:
+    """
+    Return every node's parameters checked against its declarations, typed as declared.
+
+    ConfigError for a name the node does not declare (with the names it does), a value of
+    the wrong type (an integer is taken for a number) or out of the declared range, and a
+    policy_node without a checkpoint.
+    """
+    schemas = schemas or declared_parameters(config.nodes)
+    checked = {}
+    for kind in config.nodes:
+        declared = schemas[kind]
+        params = config.parameters(kind, declared)
+        for name in params:
+            if name not in declared:
+                raise ConfigError('%s: nodes.%s.%s: %s has no parameter %r (its '
+                                  'parameters: %s)' % (config.source, kind, name, kind, name,
+                                                       ', '.join(declared)))
+        checked[kind] = {name: _coerce('%s: nodes.%s.%s' % (config.source, kind, name),
+                                       value, *declared[name])
+                         for name, value in params.items()}
+    if 'policy_node' in checked and not checked['policy_node'].get('checkpoint'):
+        raise ConfigError('%s: policy_node needs a checkpoint (--set '
+                          'policy_node.checkpoint=PATH/checkpoint.zip)' % config.source)
+    return checked
+
+
+def _ready(node: Node, services, timeout_s: float, alive: Callable[[], None]) -> None:
+    """Wait until every service has a server; ``alive()`` raises NodeDied meanwhile."""
+    from lifespan_interfaces.srv import EstimateRul, ResetEpisode, StepEpisode
+    types = {'reset': ResetEpisode, 'step': StepEpisode, 'estimate_rul': EstimateRul}
+    clients = [node.create_client(types[s.rsplit('/', 1)[-1]], s) for s in services]
+    deadline = time.monotonic() + timeout_s
+    try:
+        while True:
+            alive()
+            missing = [c.srv_name for c in clients if not c.service_is_ready()]
+            if not missing:
+                return
+            if time.monotonic() >= deadline:
+                raise NodeDied('no service %s after %g s' % (', '.join(missing), timeout_s))
+            time.sleep(0.05)
+    finally:
+        for c in clients:
+            node.destroy_client(c)
+
+
+class Graph:
+    """
+    A graph to run once: :meth:`run` starts it, supervises it and stops it.
+
+    :param config: the checked config.
+    :param parameters: :func:`check_parameters` of it.
+    :param log: where the orchestrator's own lines go.
+    """
+
+    def __init__(self, config: GraphConfig, parameters: Dict[str, dict], log=None):
+        self.config = config
+        self.parameters = parameters
+        self.log = log or (lambda line: print('[lifespan-bringup] %s' % line,
+                                              file=sys.stderr, flush=True))
+        self.stop_requested = threading.Event()
+        self.started = threading.Event()
+
+    def request_stop(self, *_):
+        """Ask the graph to stop (the signal handlers call this)."""
+        self.stop_requested.set()
+
+    def run(self) -> int:
+        """Start, supervise until done or stopped, stop; return the exit code."""
+        start = self._run_one_process if self.config.mode == 'one_process' \
+            else self._run_processes
+        return start()
+
+    # -- one process, one executor ----------------------------------------------------
+
+    def _run_one_process(self) -> int:
+        config = self.config
+        context = Context()
+        rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
+        executor = MultiThreadedExecutor(context=context)
+        nodes: Dict[str, Node] = {}
+        spin_error: List[BaseException] = []
+        worker_result: Dict[str, object] = {}
+        worker_thread = None
+        self.nodes = nodes
+
+        def spin():
+            try:
+                executor.spin()
+            except ExternalShutdownException:
+                pass
+            except BaseException as exc:    # noqa: B902 - reported as the graph's death
+                spin_error.append(exc)
+
+        def alive():
+            if spin_error:
+                raise NodeDied('the executor stopped: %r' % spin_error[0])
+            present = set(executor.get_nodes())
+            for kind, node in nodes.items():
+                if node not in present:
+                    raise NodeDied('%s is gone from the graph (destroyed)' % kind)
+
+        def build(kind):
+            params = [Parameter(n, value=v) for n, v in self.parameters[kind].items()]
+            try:
+                node = node_class(kind)(context=context, namespace=config.namespace or None,
+                                        parameter_overrides=params)
+            except Exception as exc:    # noqa: B902 - a node refusing its parameters
+                raise NodeDied('%s did not start: %s' % (kind, exc)) from exc
+            nodes[kind] = node
+            executor.add_node(node)
+
+        rc, spinner = EXIT_OK, threading.Thread(target=spin, daemon=True)
+        helper = Node('lifespan_bringup', context=context, namespace=config.namespace or None)
+        try:
+            for kind in config.servers:
+                build(kind)
+            executor.add_node(helper)
+            spinner.start()
+            _ready(helper, config.services(), config.ready_timeout_s, self._or_stop(alive))
+            self.log('%s: %s ready (one process)' % (config.name, ', '.join(config.servers)))
+            if config.worker:
+                build(config.worker)
+                worker_thread = threading.Thread(
+                    target=self._work, args=(nodes[config.worker], worker_result),
+                    daemon=True)
+                worker_thread.start()
+            self.started.set()
+            while not self.stop_requested.is_set():
+                alive()
+                if worker_thread is not None and not worker_thread.is_alive():
+                    break
+                time.sleep(0.05)
+            if 'error' in worker_result:
+                raise NodeDied('%s failed: %s' % (config.worker, worker_result['error']))
+            if worker_thread is not None and not worker_thread.is_alive():
+                self.log('%s: %s done' % (config.name, config.worker))
+            else:
+                self.log('%s: stopping on request' % config.name)
+        except NodeDied as exc:
+            self.log('%s: %s' % (config.name, exc))
+            rc = EXIT_DIED
+        except _Stopped:
+            self.log('%s: stopping on request' % config.name)
+        finally:
+            t0 = time.monotonic()
+            context.try_shutdown()      # pending calls end at once; the worker returns
+            if worker_thread is not None:
+                worker_thread.join(timeout=max(STOP_S - 1.5, 0.5))
+            executor.shutdown(timeout_sec=1.0)
+            spinner.join(timeout=1.0)
+            for node in list(nodes.values()) + [helper]:
+                try:
+                    node.destroy_node()
+                except Exception as exc:  # noqa: B902 - the rest must still go
+                    self.log('destroying %s: %s' % (node.get_name(), exc))
+            left = time.monotonic() - t0
+            if worker_thread is not None and worker_thread.is_alive():
+                self.log('%s did not stop within %.1f s' % (config.worker, left))
+                rc = rc or EXIT_DIED
+        return rc
+
+    def _work(self, node, result) -> None:
+        try:
+            getattr(node, KINDS[self.config.worker].work)()
+        except Exception as exc:    # noqa: B902 - reported by the supervisor
+            if node.context.ok():
+                result['error'] = '%s: %s' % (type(exc).__name__, exc)
+
+    def _or_stop(self, alive):
+        def check():
+            alive()
+            if self.stop_requested.is_set():
+                raise _Stopped()
+        return check
+
+    # -- one process per node ---------------------------------------------------------
+
+    def _run_processes(self) -> int:
+        config = self.config
+        procs: Dict[str, subprocess.Popen] = {}
+        self.procs = procs
+        folder = tempfile.TemporaryDirectory(prefix='lifespan-bringup-')
+        context = Context()
+        rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
+        helper = Node('lifespan_bringup', context=context, namespace=config.namespace or None)
+        rc = EXIT_OK
+
+        def alive(allow_done: Optional[str] = None):
+            for kind, proc in procs.items():
+                code = proc.poll()
+                if code is not None and kind != allow_done:
+                    raise NodeDied('%s (pid %d) exited with code %d%s' % (
+                        kind, proc.pid, code, ' (killed by signal %d)' % -code
+                        if code < 0 else ''))
+
+        try:
+            for kind in config.servers:
+                procs[kind] = self._spawn(kind, pathlib.Path(folder.name))
+            _ready(helper, config.services(), config.ready_timeout_s, self._or_stop(alive))
+            self.log('%s: %s ready (%s)' % (config.name, ', '.join(config.servers), ', '.join(
+                '%s pid %d' % (k, p.pid) for k, p in procs.items())))
+            if config.worker:
+                procs[config.worker] = self._spawn(config.worker, pathlib.Path(folder.name))
+            self.started.set()
+            while not self.stop_requested.is_set():
+                alive(allow_done=config.worker)
+                worker = procs.get(config.worker)
+                if worker is not None and worker.poll() is not None:
+                    if worker.returncode != 0:
+                        raise NodeDied('%s (pid %d) exited with code %d' % (
+                            config.worker, worker.pid, worker.returncode))
+                    self.log('%s: %s done' % (config.name, config.worker))
+                    break
+                time.sleep(0.05)
+            else:
+                self.log('%s: stopping on request' % config.name)
+        except NodeDied as exc:
+            self.log('%s: %s' % (config.name, exc))
+            rc = EXIT_DIED
+        except _Stopped:
+            self.log('%s: stopping on request' % config.name)
+        finally:
+            # The worker first (it calls the servers), then the servers.
+            order = [k for k in (config.worker,) if k in procs] + \
+                [k for k in reversed(config.servers) if k in procs]
+            deadline = time.monotonic() + STOP_S - 0.5
+            for kind in order:
+                if procs[kind].poll() is None:
+                    procs[kind].send_signal(signal.SIGINT)
+            for kind in order:
+                try:
+                    procs[kind].wait(timeout=max(deadline - time.monotonic(), 0.05))
+                except subprocess.TimeoutExpired:
+                    procs[kind].kill()
+                    procs[kind].wait()
+                    self.log('%s did not stop within %.1f s: killed' % (kind, STOP_S))
+                    rc = rc or EXIT_DIED
+            helper.destroy_node()
+            rclpy.try_shutdown(context=context)
+            folder.cleanup()
+        return rc
+
+    def _spawn(self, kind: str, folder: pathlib.Path) -> subprocess.Popen:
+        params_file = folder / ('%s.yaml' % kind)
+        params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': dict(
+            self.parameters[kind])}}))
+        cmd = [executable(kind), '--ros-args', '--params-file', str(params_file)]
+        if self.config.namespace:
+            cmd += ['-r', '__ns:=/%s' % self.config.namespace.strip('/')]
+        # Its own session: a terminal's Ctrl-C reaches the orchestrator only, which then
+        # stops the nodes in order; the parent-death signal stops them if it is killed.
+        return subprocess.Popen(cmd, start_new_session=True, preexec_fn=_die_with_parent)
+
+
+class _Stopped(Exception):
+    """A stop was requested while the graph was starting."""
+
+
+def executable(kind: str) -> str:
+    """Return the installed executable of ``kind`` (``lib/<package>/<name>``)."""
+    from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+    k = KINDS[kind]
+    try:
+        prefix = get_package_prefix(k.package)
+    except PackageNotFoundError as exc:
+        raise ConfigError('package %s is not installed (source install/setup.bash, or '
+                          'make setup)' % k.package) from exc
+    path = pathlib.Path(prefix) / 'lib' / k.package / k.executable
+    if not os.access(path, os.X_OK):
+        raise ConfigError('no executable %s' % path)
+    return str(path)
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the orchestrator dies (Linux prctl)."""
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
