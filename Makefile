@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 RUN := env/run.sh
 
-.PHONY: setup test test-slow lint demo bench clean
+.PHONY: setup test test-slow lint demo demo-quick reproduce bench clean
 
 setup:
 	@bash env/setup.sh
@@ -21,6 +21,9 @@ lint: setup
 
 demo: setup
 	@$(RUN) bash scripts/demo.sh
+
+demo-quick: setup
+	@$(RUN) bash scripts/demo_quick.sh
 
 bench: setup
 	@$(RUN) bash scripts/bench.sh

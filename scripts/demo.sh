@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The main job, run inside the project's environment by `make demo`.
-# Grows with the project: today it runs the FEA/RUL pipeline end to end through fea_node.
+# The main job, run inside the project's environment by `make demo`: SAC with and without
+# the life reward, trained through the graph on Object-Moving Tool1, evaluated, compared in
+# a report folder (lifespan-demo; about 10-12 minutes on 2 cores). Arguments go to
+# lifespan-demo (--timesteps, --out, --trials).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python scripts/demo.py "$@"
+exec env/ros2-run lifespan_bringup_py lifespan-demo "$@"

@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'lifespan-bringup = lifespan_bringup_py.bringup:main',
+            'lifespan-demo = lifespan_bringup_py.main_job:main',
             'lifespan-trial = lifespan_bringup_py.trial_runner:main',
         ],
     },

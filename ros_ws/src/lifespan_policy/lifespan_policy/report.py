@@ -10,11 +10,14 @@ and writes:
   seed (ratio of the mean, median and geometric-mean RUL);
 - ``report.md``: the same as tables;
 - ``rul_bars.png``: the geometric-mean and mean RUL per method (log scale, error bars over
-  seeds), one panel per task and tool;
+  seeds), one panel per task and tool, with the improvement factors against baseline;
 - ``rul_training.png``: the RUL over training (rolling median of log10 RUL of the
   successful episodes, per seed), one panel per task and tool;
 - ``heatmap_<task>_<tool>_<method>.png``: the element RUL map of the tool under each
   policy, from the mean element damage over its evaluation trials (seeds pooled).
+
+:func:`plot_outcomes` draws each policy's success rate and task measure per trial (the
+main job's ``outcomes.png``).
 """
 
 import argparse
@@ -158,7 +161,46 @@ def plot_bars(grouped: Dict, path: pathlib.Path) -> None:
         ax.set_xticklabels(methods, rotation=20)
         ax.set_ylabel('RUL (executions), evaluation trials')
         ax.set_title('%s, %s' % key)
+        factors = tables({key: grouped[key]})['%s/%s' % key]['improvement_vs_baseline']
+        text = ['%s / baseline: %.3g× mean, %.3g× geo. mean' % (
+            m, f['rul_mean']['mean'], f['rul_geomean']['mean']) for m, f in factors.items()
+            if f['rul_mean']['mean'] is not None and f['rul_geomean']['mean'] is not None]
+        if text:
+            ax.text(0.02, 0.98, '\n'.join(text), transform=ax.transAxes, va='top',
+                    fontsize=7.5, bbox={'facecolor': 'white', 'alpha': 0.8, 'lw': 0})
         _legend_or(ax, 'no positive RUL to draw\n(the tool broke in every trial)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_outcomes(evals: List[Dict], path: pathlib.Path) -> None:
+    """
+    Draw ``outcomes.png``: each policy's success rate and its task measure per trial.
+
+    :param evals: ``lifespan-evaluate`` reports of one task (each with its ``trials``).
+    """
+    names = [label(e['config']) for e in evals]
+    task = evals[0]['config']['task']
+    fig, (ax_s, ax_m) = plt.subplots(1, 2, figsize=(8.5, 3.6))
+    rates = [e['summary']['success_rate'] for e in evals]
+    ax_s.bar(range(len(evals)), rates, color='tab:green')
+    for i, r in enumerate(rates):
+        ax_s.text(i, r + 0.02, '%.2f' % r, ha='center', fontsize=8)
+    ax_s.set_xticks(range(len(evals)))
+    ax_s.set_xticklabels(names)
+    ax_s.set_ylim(0, 1.12)
+    ax_s.set_ylabel('success rate (%d trials)' % evals[0]['summary']['trials'])
+    values = [[t['task_measure'] for t in e['trials'] if math.isfinite(t['task_measure'])]
+              for e in evals]
+    ax_m.boxplot(values, showmeans=True)
+    ax_m.set_xticks(range(1, len(evals) + 1))
+    ax_m.set_xticklabels(names)
+    ax_m.set_ylabel(MEASURE[task])
+    if task == 'object_moving':
+        ax_m.axhline(0.05, color='grey', ls='--', lw=0.8, label='success radius (default)')
+        ax_m.legend(fontsize=8)
+    fig.suptitle('%s, %s: task outcome' % (task, evals[0]['config']['tool']))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

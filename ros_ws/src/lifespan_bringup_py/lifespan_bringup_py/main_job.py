@@ -1,0 +1,209 @@
+"""
+``lifespan-demo``: the main job. Train ``ours`` and ``baseline`` through the graph, compare.
+
+1. Two graphs train at once, one per core, each started by ``lifespan-bringup
+   train_object_moving`` in its own namespace (sim_node, fea_node and learner_node on one
+   executor): SAC with the life reward (``ours``) and without it (``baseline``), on
+   Object-Moving with Tool1, the same seed and budget. A progress bar shows both, with an
+   ETA.
+2. Both policies are evaluated on the same 100 randomized trials (``lifespan-evaluate``,
+   deterministic actions, the RUL of each execution from the FEA).
+3. The report folder gets ``summary.md`` (the headline and the tables), ``rul_bars.png``
+   (with the improvement factor), ``outcomes.png`` (success and final distance),
+   ``rul_training.png``, a heat-map of the tool's element RUL under each policy, and a
+   rendered frame of each policy's contact beside where on the tool it pushed.
+
+It is resumable: a finished training run is not run again, and a stopped one continues from
+its last checkpoint. The quick scripted pipeline is ``make demo-quick``.
+"""
+
+import argparse
+import csv
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+METHODS = ('ours', 'baseline')
+#: steps per run: about 900 episodes, 7-8 minutes with two runs on two cores
+DEFAULT_TIMESTEPS = 15_000
+
+
+def _timesteps_done(run: pathlib.Path) -> int:
+    """Return the timesteps of the run's last checkpointed episode (0 if none)."""
+    try:
+        with open(run / 'episodes.csv') as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError:
+        return 0
+    return int(rows[-1]['timesteps']) if rows else 0
+
+
+def train(out: pathlib.Path, timesteps: int, seed: int, bar) -> None:
+    """Train both methods through two graphs at once; RuntimeError if one fails."""
+    procs = {}
+    for method in METHODS:
+        run = out / 'runs' / method
+        if (run / 'finished').exists():
+            continue
+        run.mkdir(parents=True, exist_ok=True)
+        cmd = [sys.executable, '-m', 'lifespan_bringup_py.bringup', 'train_object_moving',
+               '--namespace', 'demo_%s' % method,
+               '--set', 'learner_node.method=%s' % method,
+               '--set', 'learner_node.seed=%d' % seed,
+               '--set', 'learner_node.timesteps=%d' % timesteps,
+               '--set', 'learner_node.out_dir=%s' % run,
+               '--set', 'learner_node.checkpoint_every=10',
+               '--set', 'learner_node.tensorboard=false']
+        log = open(run / 'train.log', 'a')
+        log.write('$ %s\n' % ' '.join(cmd))
+        log.flush()
+        procs[method] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                          env=dict(os.environ, OMP_NUM_THREADS='1')), log)
+    try:
+        while True:
+            done = sum(min(_timesteps_done(out / 'runs' / m), timesteps) for m in METHODS)
+            bar.update(done - bar.n)
+            running = False
+            for method, (proc, _) in procs.items():
+                code = proc.poll()
+                if code is None:
+                    running = True
+                elif code != 0:
+                    raise RuntimeError('training %s failed (exit %d); see %s' % (
+                        method, code, out / 'runs' / method / 'train.log'))
+            if not running:
+                break
+            time.sleep(2.0)
+    finally:
+        for proc, log in procs.values():
+            if proc.poll() is None:
+                proc.terminate()
+                proc.wait(timeout=10)
+            log.close()
+    for method in procs:
+        (out / 'runs' / method / 'finished').write_text('%d\n' % timesteps)
+    bar.update(2 * timesteps - bar.n)
+
+
+def evaluate(out: pathlib.Path, trials: int) -> None:
+    """Evaluate both runs, one process per run; RuntimeError if one fails."""
+    procs = []
+    for method in METHODS:
+        cmd = [sys.executable, '-m', 'lifespan_policy.evaluate', str(out / 'runs' / method),
+               '--trials', str(trials), '--out', str(out / 'eval')]
+        log = open(out / 'runs' / method / 'evaluate.log', 'w')
+        procs.append((method, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                               env=dict(os.environ, OMP_NUM_THREADS='1')),
+                      log))
+    for method, proc, log in procs:
+        code = proc.wait()
+        log.close()
+        if code != 0:
+            raise RuntimeError('evaluating %s failed (exit %d); see %s' % (
+                method, code, out / 'runs' / method / 'evaluate.log'))
+
+
+def headline(table: dict) -> list:
+    """Return the summary's first lines: the two policies' figures and the factor."""
+    entry = table['object_moving/tool1']
+    m = entry['methods']
+    imp = entry['improvement_vs_baseline'].get('ours')
+
+    def fig(method, key):
+        return m[method][key]['mean']
+    lines = ['| | ours (life reward) | baseline (task reward only) |', '|---|---|---|']
+    for key, text, style in (('success_rate', 'success rate', '%.2f'),
+                             ('rul_geomean', 'RUL, geometric mean (executions)', '%.3g'),
+                             ('rul_median', 'RUL, median', '%.3g'),
+                             ('rul_mean', 'RUL, mean', '%.3g'),
+                             ('task_measure_mean', 'final object-goal distance (m)', '%.3f'),
+                             ('broke_in_one_execution', 'trials that broke the tool', '%.0f')):
+        a, b = fig('ours', key), fig('baseline', key)
+        lines.append('| %s | %s | %s |' % (text, style % a if a is not None else '–',
+                                           style % b if b is not None else '–'))
+    if imp:
+        lines += ['', 'Tool life, ours against baseline: **%.3g×** (mean RUL), %.3g× (median),'
+                  ' %.3g× (geometric mean); success %+.0f points.' % (
+                      imp['rul_mean']['mean'], imp['rul_median']['mean'],
+                      imp['rul_geomean']['mean'], imp['success_points']['mean'])]
+    return lines
+
+
+def report(out: pathlib.Path, timesteps: int, seed: int, trials: int, elapsed_s: float):
+    """Write the report folder; return its summary path."""
+    from lifespan_policy.frames import contact_frame
+    from lifespan_policy.report import plot_outcomes, write_report
+    folder = out / 'report'
+    table = write_report(out / 'eval', out / 'runs', folder)
+    evals = [json.loads((out / 'eval' / ('%s.json' % m)).read_text()) for m in METHODS]
+    plot_outcomes(evals, folder / 'outcomes.png')
+    frames = {}
+    for method in METHODS:
+        frames[method] = contact_frame(out / 'runs' / method, folder / (
+            'contact_%s.png' % method), title='%s: the contact with the largest force' % method)
+    md = ['# Main job: tool life with and without the life reward', '',
+          'SAC trained through the graph (sim_node, fea_node, learner_node) on Object-Moving '
+          'with Tool1: %d steps per method, seed %d, evaluated on the same %d randomized '
+          'trials (deterministic actions; RUL from the FEA of each execution). Took %.1f min.'
+          % (timesteps, seed, trials, elapsed_s / 60.0), '']
+    md += headline(table)
+    md += ['', '![RUL](rul_bars.png)', '', '![outcomes](outcomes.png)', '',
+           '![training](rul_training.png)', '']
+    for method in METHODS:
+        f = frames[method]
+        md += ['## %s' % method, '',
+               'One execution (trial seed 10000): %s in %d steps; the frame is step %d, '
+               'peak contact force %.1f N.' % ('success' if f['success'] else 'failure',
+                                              f['steps'], f['step'], f['peak_force_n']), '',
+               '![contact](contact_%s.png)' % method, '',
+               '![heat-map](heatmap_object_moving_tool1_%s.png)' % method, '']
+    md += ['## Tables', '', (folder / 'report.md').read_text(), '',
+           'One seed and a short budget: the figures of three seeds and more tools are in the '
+           'lifespan_policy README (`lifespan-reproduce` runs the grid).']
+    path = folder / 'summary.md'
+    path.write_text('\n'.join(md) + '\n')
+    return path
+
+
+def main(argv=None) -> int:
+    """Command-line entry (see the module docstring)."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--out', default='out/main_job')
+    parser.add_argument('--timesteps', type=int, default=DEFAULT_TIMESTEPS,
+                        help='training steps per method')
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--trials', type=int, default=100, help='evaluation trials')
+    args = parser.parse_args(argv)
+    if args.timesteps < 300 or args.trials < 1:
+        parser.error('--timesteps must be >= 300 and --trials >= 1')
+    from tqdm import tqdm
+    out = pathlib.Path(args.out).resolve()
+    t0 = time.time()
+    print('main job: training ours and baseline on Object-Moving Tool1, %d steps each, '
+          'through two graphs (logs: %s/runs/*/train.log)' % (args.timesteps, out),
+          flush=True)
+    try:
+        with tqdm(total=2 * args.timesteps, unit='step', desc='training', smoothing=0.1,
+                  mininterval=2.0) as bar:
+            train(out, args.timesteps, args.seed, bar)
+        print('main job: evaluating both policies on %d trials' % args.trials, flush=True)
+        evaluate(out, args.trials)
+        print('main job: writing the report', flush=True)
+        path = report(out, args.timesteps, args.seed, args.trials, time.time() - t0)
+    except (RuntimeError, OSError, ValueError) as exc:
+        print('main job: %s' % exc, file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print('main job: stopped; run it again to continue from the checkpoints',
+              file=sys.stderr)
+        return 130
+    print('\n'.join(headline(json.loads((path.parent / 'report.json').read_text()))))
+    print('\nmain job: done in %.1f min. Report: %s' % ((time.time() - t0) / 60.0, path))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
