@@ -25,6 +25,11 @@ demo: setup
 demo-quick: setup
 	@$(RUN) bash scripts/demo_quick.sh
 
+# The paper's grid (hours: 44 runs at 3 seeds); ARGS go to lifespan-reproduce, e.g.
+# make reproduce ARGS='--only "object_moving_tool1_*" --seeds 1'
+reproduce: setup
+	@env/ros2-run lifespan_bringup_py lifespan-reproduce $(ARGS)
+
 bench: setup
 	@$(RUN) bash scripts/bench.sh
 

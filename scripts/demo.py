@@ -1,5 +1,5 @@
 """
-The quick scripted pipeline (`make demo-quick`): the lifespan pipeline end to end through the graph.
+The quick scripted pipeline (`make demo-quick`): the lifespan pipeline through the graph.
 
 1. sim_node (pybullet UR5e + tool, Object-Moving) and fea_node run in one process on one
    executor with a real RMW. A client drives three scripted strategies (front-face pushes

@@ -1,115 +1,62 @@
 """
-The first-results training grid: a queue of ``lifespan-train`` runs, one per core, resumable.
+The first-results grid of the lifespan_policy README, on ``lifespan-reproduce``'s runner.
 
-Each run goes to ``OUT/<task>_<tool>_<method>[_log]_s<seed>/`` (checkpoint.zip, episodes.csv,
-train.log). A run already finished is skipped; an interrupted one is resumed from its last
-checkpoint (``--resume``). Evaluate the finished runs with ``lifespan-evaluate``
-(``scripts/results_report.py`` does all of them).
-
-The grid, most important first (:func:`grid`): Object-Moving Tool1 and Tool2, ``ours`` and
-``baseline``, 15,000 steps (about 900 episodes: the paper's E = 2,500 did not fit one
-session of this machine), seeds 0-2; Door-Opening Tool1 at E = 2,500 (6 steps each); log
-ARN on both tools; ``static`` and ``torque`` on Tool1.
+Object-Moving Tool1 and Tool2, ``ours`` and ``baseline``, 15,000 steps (about 900
+episodes), seeds 0-2; Door-Opening Tool1 at E = 2,500; log ARN (``--arn-mode log``, the
+``_log`` runs) on both tools; ``static`` and ``torque`` on Tool1. Each run is trained (or
+resumed, or skipped when finished) and evaluated on 100 trials, one run per core, into
+``OUT/<run>/`` and ``OUT/eval/``; then ``OUT/report/`` (lifespan-report and paper.md).
 
 Run: env/run.sh python scripts/results_grid.py --out out/grid --workers 2 [--only PATTERN]
 """
 
 import argparse
-from concurrent.futures import ThreadPoolExecutor
 import fnmatch
-import os
 import pathlib
-import shutil
-import subprocess
 import sys
-import time
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+from lifespan_bringup_py.reproduce import Run, run_local, write_reports
 
-
-def _run(task, tool, method, seed, budget, suffix='', extra=()):
-    name = '%s_%s_%s%s_s%d' % (task, tool, method, suffix, seed)
-    return name, ['--task', task, '--tool', tool, '--method', method,
-                  '--seed', str(seed)] + list(budget) + list(extra)
-
-
-OM = ['--timesteps', '15000']
-DOOR = ['--timesteps', '20000', '--episodes', '2500']
-#: runs that continue another run's checkpoint: name -> the run to copy
-CONTINUE = {}
+OM = ('--timesteps', '15000')
+DOOR = ('--timesteps', '20000', '--episodes', '2500')
+LOG = ('log', ('--arn-mode', 'log'))
 
 
 def grid():
-    """Yield ``(name, lifespan-train arguments)`` for every run, most important first."""
+    """Return the runs, most important first."""
+    runs = []
     for seed in (0, 1):
-        for tool in ('tool1', 'tool2'):
-            for method in ('ours', 'baseline'):
-                yield _run('object_moving', tool, method, seed, OM)
+        runs += [Run('object_moving', t, m, seed, OM) for t in ('tool1', 'tool2')
+                 for m in ('ours', 'baseline')]
         if seed == 0:
-            for method in ('ours', 'baseline'):
-                yield _run('door_opening', 'tool1', method, 0, DOOR)
-            for tool in ('tool1', 'tool2'):
-                yield _run('object_moving', tool, 'ours', 0, OM, '_log', ['--arn-mode', 'log'])
-    for tool in ('tool1', 'tool2'):
-        for method in ('ours', 'baseline'):
-            yield _run('object_moving', tool, method, 2, OM)
-    yield _run('object_moving', 'tool1', 'static', 0, OM)
-    yield _run('object_moving', 'tool1', 'torque', 0, OM)
-    for seed in (1, 2):
-        yield _run('object_moving', 'tool1', 'ours', seed, OM, '_log', ['--arn-mode', 'log'])
-    for seed in (1, 2):
-        for method in ('ours', 'baseline'):
-            yield _run('door_opening', 'tool1', method, seed, DOOR)
-
-
-def finished(folder: pathlib.Path) -> bool:
-    """Return True if the run's log says it completed."""
-    log = folder / 'train.log'
-    return log.exists() and 'finished' in log.read_text()
-
-
-def run_one(name, args, out: pathlib.Path) -> str:
-    folder = out / name
-    if finished(folder):
-        return '%s: already finished' % name
-    if name in CONTINUE and not (folder / 'checkpoint.zip').exists():
-        source = out / CONTINUE[name]
-        if not finished(source):
-            return '%s: waits for %s' % (name, source.name)
-        folder.mkdir(parents=True, exist_ok=True)
-        for member in ('checkpoint.zip', 'episodes.csv'):
-            shutil.copy2(source / member, folder / member)
-    folder.mkdir(parents=True, exist_ok=True)
-    cmd = [str(ROOT / 'env' / 'ros2-run'), 'lifespan_policy', 'lifespan-train',
-           '--out', str(folder), '--resume', '--tensorboard'] + args
-    t0 = time.time()
-    with open(folder / 'train.log', 'a') as log:
-        log.write('$ %s\n' % ' '.join(cmd))
-        log.flush()
-        rc = subprocess.call(cmd, stdout=log, stderr=log,
-                             env=dict(os.environ, OMP_NUM_THREADS='1'))
-        if rc == 0:
-            log.write('finished in %.0f s\n' % (time.time() - t0))
-    return '%s: rc %d in %.0f s' % (name, rc, time.time() - t0)
+            runs += [Run('door_opening', 'tool1', m, 0, DOOR) for m in ('ours', 'baseline')]
+            runs += [Run('object_moving', t, 'ours', 0, OM, LOG) for t in ('tool1', 'tool2')]
+    runs += [Run('object_moving', t, m, 2, OM) for t in ('tool1', 'tool2')
+             for m in ('ours', 'baseline')]
+    runs += [Run('object_moving', 'tool1', m, 0, OM) for m in ('static', 'torque')]
+    runs += [Run('object_moving', 'tool1', 'ours', s, OM, LOG) for s in (1, 2)]
+    runs += [Run('door_opening', 'tool1', m, s, DOOR) for s in (1, 2)
+             for m in ('ours', 'baseline')]
+    return runs
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--out', default='out/grid')
     parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--trials', type=int, default=100)
     parser.add_argument('--only', default='*', help='fnmatch pattern over run names')
     parser.add_argument('--list', action='store_true', help='print the runs and exit')
     args = parser.parse_args()
-    runs = [(n, a) for n, a in grid() if fnmatch.fnmatch(n, args.only)]
+    runs = [r for r in grid() if fnmatch.fnmatch(r.name, args.only)]
     if args.list:
-        for name, run_args in runs:
-            print(name, ' '.join(run_args))
+        for r in runs:
+            print(r.name, ' '.join(r.train_args()))
         return 0
-    out = pathlib.Path(args.out)
-    with ThreadPoolExecutor(max_workers=args.workers) as pool:
-        for line in pool.map(lambda r: run_one(r[0], r[1], out), runs):
-            print(line, flush=True)
-    return 0
+    out = pathlib.Path(args.out).resolve()
+    results = run_local(runs, out, args.workers, args.trials)
+    print(write_reports(out).read_text())
+    return 1 if any(r['status'] != 'done' for r in results) else 0
 
 
 if __name__ == '__main__':

@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'lifespan-bringup = lifespan_bringup_py.bringup:main',
             'lifespan-demo = lifespan_bringup_py.main_job:main',
+            'lifespan-reproduce = lifespan_bringup_py.reproduce:main',
             'lifespan-trial = lifespan_bringup_py.trial_runner:main',
         ],
     },

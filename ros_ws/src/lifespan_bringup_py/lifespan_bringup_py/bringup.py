@@ -18,7 +18,8 @@ hardware_node), ``hardware_trial`` (hardware_node and fea_node's ledger, serving
 Examples::
 
     lifespan-bringup train_object_moving --set learner_node.out_dir=out/ours_s0
-    lifespan-bringup evaluate --mode processes --set policy_node.checkpoint=out/ours_s0/checkpoint.zip
+    lifespan-bringup evaluate --mode processes \
+        --set policy_node.checkpoint=out/ours_s0/checkpoint.zip
     lifespan-bringup my_graph.yaml --check        # check and print the graph, start nothing
 """
 
@@ -55,7 +56,7 @@ def resolve(name: str) -> pathlib.Path:
 def main(argv=None) -> int:
     """Command-line entry (see the module docstring)."""
     parser = argparse.ArgumentParser(
-        description=__doc__.strip().splitlines()[0].strip('`'),
+        description=__doc__.strip().splitlines()[0].replace('``', ''),
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog='exit codes: 0 done or stopped, 1 a node died, 2 a bad config')
     parser.add_argument('config', nargs='?', help='a graph YAML file or a shipped name')

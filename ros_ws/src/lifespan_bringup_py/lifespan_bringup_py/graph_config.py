@@ -176,7 +176,7 @@ class GraphConfig:
 
 
 def _valid_namespace(ns: str) -> bool:
-    parts = [p for p in ns.strip('/').split('/')]
+    parts = ns.strip('/').split('/')
     return all(p and (p[0].isalpha() or p[0] == '_') and all(c.isalnum() or c == '_'
                                                              for c in p) for p in parts)
 

@@ -92,6 +92,10 @@ def evaluate(out: pathlib.Path, trials: int) -> None:
     """Evaluate both runs, one process per run; RuntimeError if one fails."""
     procs = []
     for method in METHODS:
+        done = out / 'eval' / ('%s.json' % method)
+        if done.exists() and done.stat().st_mtime > (
+                out / 'runs' / method / 'checkpoint.zip').stat().st_mtime:
+            continue                    # evaluated after its last training
         cmd = [sys.executable, '-m', 'lifespan_policy.evaluate', str(out / 'runs' / method),
                '--trials', str(trials), '--out', str(out / 'eval')]
         log = open(out / 'runs' / method / 'evaluate.log', 'w')
@@ -156,8 +160,9 @@ def report(out: pathlib.Path, timesteps: int, seed: int, trials: int, elapsed_s:
         f = frames[method]
         md += ['## %s' % method, '',
                'One execution (trial seed 10000): %s in %d steps; the frame is step %d, '
-               'peak contact force %.1f N.' % ('success' if f['success'] else 'failure',
-                                              f['steps'], f['step'], f['peak_force_n']), '',
+               'peak contact force %.1f N.' % (
+                   'success' if f['success'] else 'failure', f['steps'], f['step'],
+                   f['peak_force_n']), '',
                '![contact](contact_%s.png)' % method, '',
                '![heat-map](heatmap_object_moving_tool1_%s.png)' % method, '']
     md += ['## Tables', '', (folder / 'report.md').read_text(), '',

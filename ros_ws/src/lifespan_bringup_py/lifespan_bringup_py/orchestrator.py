@@ -116,12 +116,12 @@ def _coerce(where: str, value, type_, descriptor):
                                                      value))
     for r in descriptor.floating_point_range:
         if not r.from_value <= value <= r.to_value:
-            raise ConfigError('%s must be in [%g, %g], got %r' % (where, r.from_value,
-                                                                 r.to_value, value))
+            raise ConfigError('%s must be in [%g, %g], got %r' % (
+                where, r.from_value, r.to_value, value))
     for r in descriptor.integer_range:
         if not r.from_value <= value <= r.to_value:
-            raise ConfigError('%s must be in [%d, %d], got %r' % (where, r.from_value,
-                                                                 r.to_value, value))
+            raise ConfigError('%s must be in [%d, %d], got %r' % (
+                where, r.from_value, r.to_value, value))
     return value
 
 

@@ -1,0 +1,69 @@
+"""
+lifespan-reproduce on a tiny grid: the local pool, then a local Ray instance, resumable.
+
+Two runs (ours and baseline on Object-Moving Tool1, a few hundred steps, 3 evaluation
+trials) go through the local pool; a second call skips them. Two more go through Ray
+(``ray.init(num_cpus=2)``: ``local_mode`` no longer exists), each a task in a fresh worker
+process, and their evaluations are gathered into the same folder. The report puts the
+factor beside the paper's.
+"""
+
+import json
+import os
+
+from lifespan_bringup_py import reproduce
+import pytest
+
+
+def _tiny(seed, methods=('ours', 'baseline')):
+    return reproduce.paper_grid(seeds=seed + 1, om_timesteps=150, om_tools=('tool1',),
+                                om_methods=methods, door_tools=())[-len(methods):]
+
+
+def test_the_paper_grid_has_every_run_once():
+    runs = reproduce.paper_grid()
+    names = [r.name for r in runs]
+    assert len(names) == len(set(names)) == 3 * (4 * 4 + 2 * 2)
+    assert runs[0].seed == 0 and runs[-1].seed == 2         # seed by seed
+    door = [r for r in runs if r.task == 'door_opening']
+    assert all('--episodes' in r.train_args() for r in door)
+    with pytest.raises(ValueError, match='seeds'):
+        reproduce.paper_grid(seeds=0)
+
+
+def test_local_pool_then_resume(tmp_path):
+    runs = _tiny(0)
+    lines = []
+    results = reproduce.run_local(runs, tmp_path, workers=2, trials=3, log=lines.append)
+    assert sorted(r['status'] for r in results) == ['done', 'done'], lines
+    for run in runs:
+        report = json.loads((tmp_path / 'eval' / ('%s.json' % run.name)).read_text())
+        assert report['summary']['trials'] == 3
+        assert report['config']['method'] == run.method
+    again = reproduce.run_local(runs, tmp_path, workers=2, trials=3, log=lines.append)
+    assert all(r['status'] == 'done' and r['seconds'] < 5.0 for r in again)
+    for run in runs:                          # trained once: one 'finished' in the log
+        assert (tmp_path / run.name / 'train.log').read_text().count('finished') == 1
+    paper = reproduce.write_reports(tmp_path).read_text()
+    assert '| tool1 |' in paper and '1.33-8.01x' in paper and '4.61×' in paper
+    assert (tmp_path / 'report' / 'rul_bars.png').stat().st_size > 0
+
+
+def test_ray_tasks_in_fresh_workers_gathered_into_one_folder(tmp_path):
+    ray = pytest.importorskip('ray')
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        runs = _tiny(1)
+        lines = []
+        results = reproduce.run_ray(runs, tmp_path, trials=3, log=lines.append)
+        assert sorted(r['status'] for r in results) == ['done', 'done'], lines
+
+        @ray.remote(num_cpus=1, max_calls=1)
+        def pid():
+            return os.getpid()
+        assert len(set(ray.get([pid.remote() for _ in range(3)]))) == 3   # not reused
+    finally:
+        ray.shutdown()
+    for run in runs:
+        assert (tmp_path / 'eval' / ('%s.json' % run.name)).is_file()
+        assert (tmp_path / run.name / 'episodes.csv').is_file()
