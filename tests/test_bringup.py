@@ -148,7 +148,8 @@ def _serve(schemas, mode, ns):
     lines = []
     graph = orchestrator.Graph(config, params, log=lines.append)
     result = {}
-    thread = threading.Thread(target=lambda: result.setdefault('rc', graph.run()))
+    thread = threading.Thread(target=lambda: result.setdefault('rc', graph.run()),
+                              daemon=True)
     thread.start()
     assert graph.started.wait(60.0), lines
     return graph, thread, result, lines

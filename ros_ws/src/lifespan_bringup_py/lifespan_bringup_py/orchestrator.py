@@ -37,6 +37,7 @@ from typing import Callable, Dict, List, Optional
 from lifespan_bringup_py.graph_config import ConfigError, GraphConfig, KINDS
 import rclpy
 from rclpy.context import Context
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.logging import get_logger_effective_level, LoggingSeverity, set_logger_level
 from rclpy.node import Node
@@ -225,6 +226,11 @@ class Graph:
                 raise NodeDied('the executor stopped: %r' % spin_error[0])
             present = set(executor.get_nodes())
             for kind, node in nodes.items():
+                try:
+                    with node.handle:       # InvalidHandle once the node is destroyed
+                        pass
+                except InvalidHandle:
+                    present.discard(node)
                 if node not in present:
                     raise NodeDied('%s is gone from the graph (destroyed)' % kind)
 
