@@ -30,7 +30,8 @@ PROVIDERS = {
     'skfem': ('pip', 'scikit-fem'), 'torch': ('pip', 'torch'),
     'cv2': ('rosdep', 'python3-opencv'), 'pyrealsense2': ('pip', 'pyrealsense2'),
     'rtde_control': ('pip', 'ur-rtde'), 'rtde_receive': ('pip', 'ur-rtde'),
-    'ray': ('pip', 'ray'), 'tqdm': ('pip', 'tqdm'), 'ament_index_python': ('rosdep', 'ament_index_python'),
+    'ray': ('pip', 'ray'), 'tqdm': ('pip', 'tqdm'),
+    'ament_index_python': ('rosdep', 'ament_index_python'),
 }
 PROJECT = {p.name for p in SRC.iterdir() if (p / 'package.xml').is_file()}
 LOCAL = {p.stem for p in (ROOT / 'tests').glob('*.py')}

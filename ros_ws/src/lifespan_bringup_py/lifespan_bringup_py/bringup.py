@@ -78,6 +78,9 @@ def main(argv=None) -> int:
     try:
         config = graph_config.load(resolve(args.config), args.set, args.mode, args.namespace)
         parameters = orchestrator.check_parameters(config)
+        if config.mode == 'processes':
+            for kind in config.nodes:
+                orchestrator.executable(kind)       # installed, or a clear error now
     except ConfigError as exc:
         print('lifespan-bringup: %s' % exc, file=sys.stderr)
         return orchestrator.EXIT_CONFIG

@@ -32,7 +32,7 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List
 
 from lifespan_bringup_py.graph_config import ConfigError, GraphConfig, KINDS
 import rclpy
@@ -196,30 +196,61 @@ class Graph:
 
     def run(self) -> int:
         """Start, supervise until done or stopped, stop; return the exit code."""
-        start = self._run_one_process if self.config.mode == 'one_process' \
-            else self._run_processes
-        return start()
+        parts = self._one_process() if self.config.mode == 'one_process' \
+            else self._processes()
+        return self._supervise(*parts)
+
+    def _supervise(self, start, alive, finished, stop) -> int:
+        """
+        Run one graph's life: the same in both modes.
+
+        :param start: starts the nodes (servers, readiness, the worker).
+        :param alive: raises NodeDied if a node died.
+        :param finished: returns True once the worker is done; raises NodeDied if it failed.
+        :param stop: stops everything within :data:`STOP_S`; returns False if something had
+            to be killed.
+        """
+        name, rc = self.config.name, EXIT_OK
+        try:
+            start()
+            self.started.set()
+            while not self.stop_requested.is_set():
+                alive()
+                if finished():
+                    self.log('%s: %s done' % (name, self.config.worker))
+                    break
+                time.sleep(0.05)
+            else:
+                self.log('%s: stopping on request' % name)
+        except NodeDied as exc:
+            self.log('%s: %s' % (name, exc))
+            rc = EXIT_DIED
+        except _Stopped:
+            self.log('%s: stopping on request' % name)
+        finally:
+            if not stop():
+                rc = rc or EXIT_DIED
+        return rc
+
+    def _or_stop(self, alive):
+        def check():
+            alive()
+            if self.stop_requested.is_set():
+                raise _Stopped()
+        return check
 
     # -- one process, one executor ----------------------------------------------------
 
-    def _run_one_process(self) -> int:
+    def _one_process(self):
         config = self.config
         context = Context()
         rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
         executor = MultiThreadedExecutor(context=context)
-        nodes: Dict[str, Node] = {}
+        self.nodes = nodes = {}
         spin_error: List[BaseException] = []
-        worker_result: Dict[str, object] = {}
-        worker_thread = None
-        self.nodes = nodes
-
-        def spin():
-            try:
-                executor.spin()
-            except ExternalShutdownException:
-                pass
-            except BaseException as exc:    # noqa: B902 - reported as the graph's death
-                spin_error.append(exc)
+        worker: Dict[str, object] = {}
+        helper = Node('lifespan_bringup', context=context, namespace=config.namespace or None)
+        spinner = threading.Thread(target=self._spin, args=(executor, spin_error), daemon=True)
 
         def alive():
             if spin_error:
@@ -244,9 +275,7 @@ class Graph:
             nodes[kind] = node
             executor.add_node(node)
 
-        rc, spinner = EXIT_OK, threading.Thread(target=spin, daemon=True)
-        helper = Node('lifespan_bringup', context=context, namespace=config.namespace or None)
-        try:
+        def start():
             for kind in config.servers:
                 build(kind)
             executor.add_node(helper)
@@ -255,44 +284,45 @@ class Graph:
             self.log('%s: %s ready (one process)' % (config.name, ', '.join(config.servers)))
             if config.worker:
                 build(config.worker)
-                worker_thread = threading.Thread(
-                    target=self._work, args=(nodes[config.worker], worker_result),
-                    daemon=True)
-                worker_thread.start()
-            self.started.set()
-            while not self.stop_requested.is_set():
-                alive()
-                if worker_thread is not None and not worker_thread.is_alive():
-                    break
-                time.sleep(0.05)
-            if 'error' in worker_result:
-                raise NodeDied('%s failed: %s' % (config.worker, worker_result['error']))
-            if worker_thread is not None and not worker_thread.is_alive():
-                self.log('%s: %s done' % (config.name, config.worker))
-            else:
-                self.log('%s: stopping on request' % config.name)
-        except NodeDied as exc:
-            self.log('%s: %s' % (config.name, exc))
-            rc = EXIT_DIED
-        except _Stopped:
-            self.log('%s: stopping on request' % config.name)
-        finally:
-            t0 = time.monotonic()
+                worker['thread'] = threading.Thread(
+                    target=self._work, args=(nodes[config.worker], worker), daemon=True)
+                worker['thread'].start()
+
+        def finished():
+            thread = worker.get('thread')
+            if thread is None or thread.is_alive():
+                return False
+            if 'error' in worker:
+                raise NodeDied('%s failed: %s' % (config.worker, worker['error']))
+            return True
+
+        def stop():
             context.try_shutdown()      # pending calls end at once; the worker returns
-            if worker_thread is not None:
-                worker_thread.join(timeout=max(STOP_S - 1.5, 0.5))
+            thread = worker.get('thread')
+            if thread is not None:
+                thread.join(timeout=max(STOP_S - 1.5, 0.5))
             executor.shutdown(timeout_sec=1.0)
-            spinner.join(timeout=1.0)
+            if spinner.is_alive():
+                spinner.join(timeout=1.0)
             for node in list(nodes.values()) + [helper]:
                 try:
                     node.destroy_node()
                 except Exception as exc:  # noqa: B902 - the rest must still go
                     self.log('destroying %s: %s' % (node.get_name(), exc))
-            left = time.monotonic() - t0
-            if worker_thread is not None and worker_thread.is_alive():
-                self.log('%s did not stop within %.1f s' % (config.worker, left))
-                rc = rc or EXIT_DIED
-        return rc
+            if thread is not None and thread.is_alive():
+                self.log('%s did not stop within %.1f s' % (config.worker, STOP_S))
+                return False
+            return True
+        return start, alive, finished, stop
+
+    @staticmethod
+    def _spin(executor, errors) -> None:
+        try:
+            executor.spin()
+        except ExternalShutdownException:
+            pass
+        except BaseException as exc:    # noqa: B902 - reported as the graph's death
+            errors.append(exc)
 
     def _work(self, node, result) -> None:
         try:
@@ -301,34 +331,25 @@ class Graph:
             if node.context.ok():
                 result['error'] = '%s: %s' % (type(exc).__name__, exc)
 
-    def _or_stop(self, alive):
-        def check():
-            alive()
-            if self.stop_requested.is_set():
-                raise _Stopped()
-        return check
-
     # -- one process per node ---------------------------------------------------------
 
-    def _run_processes(self) -> int:
+    def _processes(self):
         config = self.config
-        procs: Dict[str, subprocess.Popen] = {}
-        self.procs = procs
+        self.procs = procs = {}
         folder = tempfile.TemporaryDirectory(prefix='lifespan-bringup-')
         context = Context()
         rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
         helper = Node('lifespan_bringup', context=context, namespace=config.namespace or None)
-        rc = EXIT_OK
 
-        def alive(allow_done: Optional[str] = None):
+        def alive():
             for kind, proc in procs.items():
                 code = proc.poll()
-                if code is not None and kind != allow_done:
+                if code is not None and kind != config.worker:
                     raise NodeDied('%s (pid %d) exited with code %d%s' % (
                         kind, proc.pid, code, ' (killed by signal %d)' % -code
                         if code < 0 else ''))
 
-        try:
+        def start():
             for kind in config.servers:
                 procs[kind] = self._spawn(kind, pathlib.Path(folder.name))
             _ready(helper, config.services(), config.ready_timeout_s, self._or_stop(alive))
@@ -336,29 +357,21 @@ class Graph:
                 '%s pid %d' % (k, p.pid) for k, p in procs.items())))
             if config.worker:
                 procs[config.worker] = self._spawn(config.worker, pathlib.Path(folder.name))
-            self.started.set()
-            while not self.stop_requested.is_set():
-                alive(allow_done=config.worker)
-                worker = procs.get(config.worker)
-                if worker is not None and worker.poll() is not None:
-                    if worker.returncode != 0:
-                        raise NodeDied('%s (pid %d) exited with code %d' % (
-                            config.worker, worker.pid, worker.returncode))
-                    self.log('%s: %s done' % (config.name, config.worker))
-                    break
-                time.sleep(0.05)
-            else:
-                self.log('%s: stopping on request' % config.name)
-        except NodeDied as exc:
-            self.log('%s: %s' % (config.name, exc))
-            rc = EXIT_DIED
-        except _Stopped:
-            self.log('%s: stopping on request' % config.name)
-        finally:
+
+        def finished():
+            proc = procs.get(config.worker)
+            if proc is None or proc.poll() is None:
+                return False
+            if proc.returncode != 0:
+                raise NodeDied('%s (pid %d) exited with code %d' % (
+                    config.worker, proc.pid, proc.returncode))
+            return True
+
+        def stop():
             # The worker first (it calls the servers), then the servers.
             order = [k for k in (config.worker,) if k in procs] + \
                 [k for k in reversed(config.servers) if k in procs]
-            deadline = time.monotonic() + STOP_S - 0.5
+            deadline, clean = time.monotonic() + STOP_S - 0.5, True
             for kind in order:
                 if procs[kind].poll() is None:
                     procs[kind].send_signal(signal.SIGINT)
@@ -369,11 +382,12 @@ class Graph:
                     procs[kind].kill()
                     procs[kind].wait()
                     self.log('%s did not stop within %.1f s: killed' % (kind, STOP_S))
-                    rc = rc or EXIT_DIED
+                    clean = False
             helper.destroy_node()
             rclpy.try_shutdown(context=context)
             folder.cleanup()
-        return rc
+            return clean
+        return start, alive, finished, stop
 
     def _spawn(self, kind: str, folder: pathlib.Path) -> subprocess.Popen:
         params_file = folder / ('%s.yaml' % kind)
