@@ -51,9 +51,39 @@ def test_with_no_robot_configured_it_serves_and_says_why(ros_context):
         g.close()
 
 
+def test_door_opening_dry_run_through_the_services_and_topics(ros_context, tmp_path):
+    from lifespan_interfaces.srv import ResetEpisode, StepEpisode
+    from sensor_msgs.msg import JointState
+    config = TrainConfig(method='baseline', task='door_opening', tool='tool1', seed=1,
+                         learning_starts=20)
+    run(config, 30, tmp_path / 'run', checkpoint_every=2)
+    hw = HardwareNode(context=ros_context, parameter_overrides=[
+        Parameter('task', value='door_opening'), Parameter('fake_robot', value=True)])
+    policy = PolicyNode(context=ros_context, parameter_overrides=[
+        Parameter('checkpoint', value=str(tmp_path / 'run' / 'checkpoint.zip')),
+        Parameter('executions', value=2), Parameter('estimate_rul', value=False)])
+    g = Spinning(ros_context, hw, policy)
+    joints = g.subscribe(JointState, '/hardware_node/joint_states')
+    door = g.subscribe(JointState, '/hardware_node/door_state')
+    try:
+        rows, _ = policy.execute()                      # a sim policy on the fake door
+        reset, step = g.client(ResetEpisode, 'reset'), g.client(StepEpisode, 'step')
+        assert g.call(reset, ResetEpisode.Request(seed=0)).success
+        replies = [g.call(step, StepEpisode.Request(action=a)) for a in (
+            [0.0, 0.0, -0.5], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0])]
+    finally:
+        g.close()
+    assert len(rows) == 2 and all(1 <= r['steps'] <= 6 for r in rows)
+    assert all(r.success for r in replies) and replies[-1].task_success   # pressed, pulled
+    assert len(joints) >= 4 and len(joints[-1].position) == 6
+    assert door and door[-1].name == ['door_hinge', 'door_handle']
+    assert door[-1].position[0] == pytest.approx(replies[-1].observation[4], abs=1e-6)
+
+
 @pytest.mark.parametrize('params, match', [
     ({'robot_ip': '10.0.0.2'}, 'calibration_file'),
-    ({'task': 'door_opening', 'fake_robot': True}, 'object_moving only')])
+    ({'task': 'door_opening', 'robot_ip': '10.0.0.2'}, 'door calibration'),
+    ({'task': 'pushing', 'fake_robot': True}, 'task must be one of')])
 def test_bad_hardware_parameters_are_refused(ros_context, params, match):
     with pytest.raises(ValueError, match=match):
         HardwareNode(context=ros_context, parameter_overrides=[

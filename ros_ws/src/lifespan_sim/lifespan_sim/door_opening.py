@@ -61,6 +61,16 @@ def rot_x(angle: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
+def ready_position(cfg: 'DoorOpeningConfig') -> np.ndarray:
+    """Return the tool-frame origin (world) that puts the lever at the ready pose's place."""
+    (tx, ty), angle = cfg.ready_pose
+    # The lever's axis where it crosses the plate (x = plate_x, in the plate's plane).
+    lever = np.array([cfg.plate_x_m, cfg.door_y_m - 0.01 - cfg.lever_standoff_m,
+                      cfg.pivot_xz_m[1]])
+    # The tool's x, y axes lie in the world y-z plane, so the origin keeps x = plate_x.
+    return lever - rot_x(angle) @ PLATE_YZ @ np.array([tx, ty, 0.0])
+
+
 @dataclass(frozen=True)
 class DoorRandomization:
     """
@@ -213,14 +223,7 @@ class DoorOpeningEnv(ToolTaskEnv):
         return rot_x(angle) @ PLATE_YZ
 
     def _ready_position(self) -> np.ndarray:
-        """Tool-frame origin that puts the lever at the ready pose's place in the tool."""
-        cfg = self.config
-        (tx, ty), angle = cfg.ready_pose
-        # The lever's axis where it crosses the plate (x = plate_x, in the plate's plane).
-        lever = np.array([cfg.plate_x_m, cfg.door_y_m - 0.01 - cfg.lever_standoff_m,
-                          cfg.pivot_xz_m[1]])
-        # The tool's x, y axes lie in the world y-z plane, so the origin keeps x = plate_x.
-        return lever - self._rotation(angle) @ np.array([tx, ty, 0.0])
+        return ready_position(self.config)
 
     def angles(self) -> Tuple[float, float]:
         """Return the (handle, door) angles, rad: handle down > 0, door open > 0."""

@@ -1,15 +1,20 @@
 """
 hardware_node: the real UR5e behind the same ``reset`` / ``step`` services as sim_node.
 
-A thin adapter over :class:`~lifespan_sim.hardware.service.HardwareService` (Object-Moving;
-Door-Opening is not built yet). The arm is driven through ur_rtde at ``robot_ip`` behind
-the safety envelope of ``envelope_file``; the camera is a RealSense colour stream and the
-table homography comes from ``calibration_file``. Each step publishes the TCP wrench
-(``~/wrench``, frame ``tcp``) and the object's pose (``~/object_pose``, frame ``base``), as
-sim_node does; ``~/tool_loads`` stays silent (no contact sensing on the real tool).
+A thin adapter over :class:`~lifespan_sim.hardware.service.HardwareService` (Object-Moving)
+or :class:`~lifespan_sim.hardware.door.HardwareDoorService` (Door-Opening). The arm is
+driven through ur_rtde at ``robot_ip`` behind the safety envelope of ``envelope_file``; the
+camera is a RealSense colour stream, and ``calibration_file`` holds the table homography
+(Object-Moving, ``lifespan-calibrate``) or the door's marker calibration (Door-Opening,
+``lifespan-calibrate door``). Each step publishes, as sim_node does, the TCP wrench
+(``~/wrench``, frame ``tcp``), the joint angles (``~/joint_states``, ``getActualQ``), and
+the object's pose (``~/object_pose``, frame ``base``) or the door's state (``~/door_state``,
+``door_hinge`` and ``door_handle``); ``~/tool_loads`` stays silent (no contact sensing on
+the real tool).
 
 ``fake_robot:=true`` runs a dry run without hardware: the ur_rtde fake and a synthetic
-camera of the table (:mod:`~lifespan_sim.hardware.synthetic`), calibrated at start.
+camera of the table or the door (:mod:`~lifespan_sim.hardware.synthetic`), calibrated at
+start.
 
 On shutdown (SIGINT/SIGTERM) the arm is stopped in ``finally`` (``servoStop``,
 ``stopScript``, directly through ur_rtde).
@@ -22,14 +27,16 @@ from geometry_msgs.msg import Point, PoseStamped, WrenchStamped
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.hardware.arm import RobotFault, UrArm
 from lifespan_sim.hardware.envelope import SafetyEnvelope
-from lifespan_sim.hardware.perception import TablePlane
-from lifespan_sim.hardware.service import HardwareObjectMovingConfig, HardwareService
 from lifespan_sim.sim_node import fill_step_response
+from lifespan_sim.ur5e import JOINTS
 from lifespan_tools.guard import CallbackGuard
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+TASKS = ('object_moving', 'door_opening')
 
 
 def shipped_envelope() -> pathlib.Path:
@@ -48,57 +55,83 @@ class HardwareNode(Node):
         super().__init__('hardware_node', **kwargs)
         ro = {'read_only': True}
         for name, default, text in (
-                ('task', 'object_moving', 'object_moving (door_opening: not built yet)'),
-                ('tool', 'tool1', 'the mounted tool (for the record)'),
+                ('task', 'object_moving', 'object_moving | door_opening'),
+                ('tool', 'tool1', 'the mounted tool (door_opening: its ready pose in the sim)'),
                 ('robot_ip', '', 'the UR controller address'),
                 ('fake_robot', False, 'dry run: ur_rtde fake and a synthetic camera'),
                 ('envelope_file', '', "safety envelope YAML ('' = the shipped one)"),
-                ('calibration_file', '', 'table homography JSON (TablePlane.save)')):
+                ('calibration_file', '', 'table homography JSON (object_moving) or door '
+                 'marker calibration JSON (door_opening)')):
             self.declare_parameter(name, default, ParameterDescriptor(description=text, **ro))
         p = {n: self.get_parameter(n).value for n in (
             'task', 'tool', 'robot_ip', 'fake_robot', 'envelope_file', 'calibration_file')}
-        if p['task'] != 'object_moving':
-            raise ValueError('hardware_node serves object_moving only so far, not %r'
-                             % p['task'])
+        if p['task'] not in TASKS:
+            raise ValueError('task must be one of %s, got %r' % (TASKS, p['task']))
+        self.task = p['task']
         envelope = SafetyEnvelope.from_yaml(p['envelope_file'] or shipped_envelope())
+        self.why, self.service = '', None
         if p['fake_robot']:
-            from lifespan_sim.hardware.fake_rtde import FakeUr
-            from lifespan_sim.hardware.synthetic import SyntheticTable
-            self.fake = FakeUr(pose=(0.30, 0.10, 0.20, 3.141592653589793, 0.0, 0.0))
-            table = SyntheticTable()
-            table.attach(self.fake)
-            control, receive, camera = self.fake.control(), self.fake.receive(), table.source()
-            plane = TablePlane.calibrate(table.render(), table.board)
+            self.service = self._dry_run(p, envelope)
         elif not p['robot_ip']:
             # Started with no arguments: no robot to drive; reset and step say why.
-            control = None
-        else:
-            if not p['calibration_file']:
-                raise ValueError('set calibration_file (the table homography)')
-            plane = TablePlane.load(p['calibration_file'])
-            import rtde_control
-            import rtde_receive
-            from lifespan_sim.hardware.perception import RealSenseColor
-            control = rtde_control.RTDEControlInterface(p['robot_ip'])
-            receive = rtde_receive.RTDEReceiveInterface(p['robot_ip'])
-            camera = RealSenseColor()
-        self.why = ''
-        if control is None:
-            self.service = None
             self.why = 'no robot configured: set robot_ip and calibration_file ' \
                 '(or fake_robot:=true for a dry run)'
             self.get_logger().error(self.why + '; reset and step answer success=false')
         else:
-            self.service = HardwareService(UrArm(control, receive, envelope), camera, plane,
-                                           HardwareObjectMovingConfig())
+            if not p['calibration_file']:
+                raise ValueError('set calibration_file (%s)' % (
+                    'the table homography' if self.task == 'object_moving' else
+                    'the door calibration'))
+            import rtde_control
+            import rtde_receive
+            from lifespan_sim.hardware.perception import RealSenseColor
+            calibration = self._calibration(p['calibration_file'])
+            arm = UrArm(rtde_control.RTDEControlInterface(p['robot_ip']),
+                        rtde_receive.RTDEReceiveInterface(p['robot_ip']), envelope)
+            self.service = self._make_service(arm, RealSenseColor(), calibration, p['tool'])
         self.guard = CallbackGuard(self.get_logger())
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
-        self.state_pub = self.create_publisher(PoseStamped, '~/object_pose', 10)
+        self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
+        if self.task == 'object_moving':
+            self.state_pub = self.create_publisher(PoseStamped, '~/object_pose', 10)
+        else:
+            self.state_pub = self.create_publisher(JointState, '~/door_state', 10)
         self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
-        self.get_logger().info('hardware_node serving object_moving (%s)' % (
-            'dry run: fake robot, synthetic camera' if p['fake_robot'] else
+        self.get_logger().info('hardware_node serving %s (%s)' % (
+            self.task, 'dry run: fake robot, synthetic camera' if p['fake_robot'] else
             p['robot_ip'] or 'no robot'))
+
+    def _calibration(self, path):
+        if self.task == 'object_moving':
+            from lifespan_sim.hardware.perception import TablePlane
+            return TablePlane.load(path)
+        from lifespan_sim.hardware.door import DoorCalibration
+        return DoorCalibration.load(path)
+
+    def _make_service(self, arm, camera, calibration, tool):
+        if self.task == 'object_moving':
+            from lifespan_sim.hardware.service import HardwareObjectMovingConfig, \
+                HardwareService
+            return HardwareService(arm, camera, calibration, HardwareObjectMovingConfig())
+        from lifespan_sim.hardware.door import HardwareDoorConfig, HardwareDoorService
+        return HardwareDoorService(arm, camera, calibration, HardwareDoorConfig(tool=tool))
+
+    def _dry_run(self, p, envelope):
+        """Return the service over the ur_rtde fake and a synthetic scene, calibrated."""
+        from lifespan_sim.hardware.fake_rtde import FakeUr
+        if self.task == 'object_moving':
+            from lifespan_sim.hardware.perception import TablePlane
+            from lifespan_sim.hardware.synthetic import SyntheticTable
+            self.fake = FakeUr(pose=(0.30, 0.10, 0.20, 3.141592653589793, 0.0, 0.0))
+            scene = SyntheticTable()
+            calibration = TablePlane.calibrate(scene.render(), scene.board)
+        else:
+            from lifespan_sim.hardware.door import dry_run_door
+            self.fake, scene, calibration = dry_run_door(p['tool'])
+        scene.attach(self.fake)
+        arm = UrArm(self.fake.control(), self.fake.receive(), envelope)
+        return self._make_service(arm, scene.source(), calibration, p['tool'])
 
     def _on_reset(self, request, response):
         if self.service is None:
@@ -123,13 +156,28 @@ class HardwareNode(Node):
         ws = WrenchStamped(wrench=response.ee_wrench)
         ws.header.stamp, ws.header.frame_id = stamp, 'tcp'
         self.wrench_pub.publish(ws)
-        obs, goal = reply.observation, self.service.goal
-        pose = PoseStamped()
-        pose.header.stamp, pose.header.frame_id = stamp, 'base'
-        pose.pose.position = Point(x=float(obs[2] + goal[0]), y=float(obs[3] + goal[1]),
-                                   z=0.0)
-        pose.pose.orientation.w = 1.0
-        self.state_pub.publish(pose)
+        try:
+            q = self.service.joint_positions()
+        except RobotFault as exc:       # the step is done; the joint angles are not
+            self.get_logger().warning('no joint states: %s' % exc)
+        else:
+            js = JointState(name=list(JOINTS), position=[float(v) for v in q])
+            js.header.stamp = stamp
+            self.joint_pub.publish(js)
+        obs = reply.observation
+        if self.task == 'object_moving':
+            goal = self.service.goal
+            pose = PoseStamped()
+            pose.header.stamp, pose.header.frame_id = stamp, 'base'
+            pose.pose.position = Point(x=float(obs[2] + goal[0]), y=float(obs[3] + goal[1]),
+                                       z=0.0)
+            pose.pose.orientation.w = 1.0
+            self.state_pub.publish(pose)
+        else:
+            state = JointState(name=['door_hinge', 'door_handle'],
+                               position=[float(obs[4]), float(obs[3])])
+            state.header.stamp, state.header.frame_id = stamp, 'base'
+            self.state_pub.publish(state)
         return response
 
     def destroy_node(self):

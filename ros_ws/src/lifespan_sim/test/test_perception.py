@@ -5,17 +5,11 @@ import math
 import cv2
 from lifespan_sim.hardware.perception import (DICTIONARY, door_angle, ImageFiles, Intrinsics,
                                               marker_pose, red_dot, TablePlane, Tracking)
+from lifespan_sim.hardware.synthetic import render_markers
 import numpy as np
 import pytest
 
 MM = 0.5e-3                                # table canvas: 0.5 mm per pixel
-
-
-def marker_image(marker_id: int, side_px: int, quiet_px: int) -> np.ndarray:
-    dictionary = cv2.aruco.getPredefinedDictionary(DICTIONARY)
-    m = cv2.aruco.generateImageMarker(dictionary, marker_id, side_px)
-    return cv2.copyMakeBorder(m, quiet_px, quiet_px, quiet_px, quiet_px,
-                              cv2.BORDER_CONSTANT, value=255)
 
 
 def table_scene(dot_xy):
@@ -74,21 +68,9 @@ def rot(axis, angle):
     return cv2.Rodrigues(np.asarray(axis, float) * angle)[0]
 
 
-def render_marker(r, t, size_m=0.08, side_px=400, quiet_px=80):
-    """Render a marker at pose (R, t) in the camera frame through K."""
-    img = cv2.cvtColor(marker_image(7, side_px, quiet_px), cv2.COLOR_GRAY2BGR)
-    total = side_px + 2 * quiet_px
-    p = size_m / side_px                                   # metres per canvas pixel
-    half = total * p / 2
-    # canvas pixel centre (u, v) -> marker plane (X, Y) = ((u + .5) p - half, half - (v + .5) p)
-    a = np.array([[p, 0, 0.5 * p - half], [0, -p, half - 0.5 * p], [0, 0, 1]])
-    h = K.matrix @ np.column_stack([r[:, 0], r[:, 1], t]) @ a
-    # Render at 4x and average 4 x 4 blocks: a camera integrates light over each pixel.
-    # (pixel centres: x_4 = 4 x + 1.5)
-    up = np.array([[4.0, 0, 1.5], [0, 4.0, 1.5], [0, 0, 1]]) @ h
-    big = cv2.warpPerspective(img, up, (1280 * 4, 960 * 4), flags=cv2.INTER_LINEAR,
-                              borderValue=(128, 128, 128))
-    return cv2.resize(big, (1280, 960), interpolation=cv2.INTER_AREA)
+def render_marker(r, t, size_m=0.08):
+    """Render marker 7 at pose (R, t) in the camera frame through K (1280 x 960)."""
+    return render_markers([(7, r, t, size_m)], K.matrix, (1280, 960))
 
 
 @pytest.mark.parametrize('opening_deg', [0.0, 12.0, 25.0, 33.0])

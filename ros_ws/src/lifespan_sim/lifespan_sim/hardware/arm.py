@@ -70,6 +70,13 @@ class UrArm:
             raise RobotFault('the robot sent a non-finite or malformed pose or wrench')
         return pose, wrench
 
+    def joints(self) -> np.ndarray:
+        """Return the six joint angles (rad, ``getActualQ``), checked finite."""
+        q = np.asarray(self._query(self.receive.getActualQ, 'getActualQ'), dtype=float)
+        if q.shape != (6,) or not np.all(np.isfinite(q)):
+            raise RobotFault('the robot sent non-finite or malformed joint angles')
+        return q
+
     def move_to(self, target, duration_s: float) -> np.ndarray:
         """
         Move linearly to ``target`` in about ``duration_s``; return the wrench after it.
@@ -89,6 +96,13 @@ class UrArm:
         _, wrench = self.state()
         self._check_force(wrench)
         return wrench
+
+    def travel(self, target) -> np.ndarray:
+        """Move to ``target`` at 80% of the envelope's speed (reset legs); see move_to."""
+        pose, _ = self.state()
+        distance = float(np.linalg.norm(np.asarray(target[:3], float) - pose[:3]))
+        return self.move_to(target, max(self.envelope.min_move_duration_s,
+                                        1.25 * distance / self.envelope.max_tcp_speed_m_s))
 
     def _check_force(self, wrench) -> None:
         why = self.envelope.check_force(wrench)

@@ -1,11 +1,20 @@
 """
-``lifespan-calibrate``: fit and save the table homography from an ArUco board.
+``lifespan-calibrate``: fit and save the table homography, or the door's markers.
 
-The board file (YAML) maps marker ids to their corners TL, TR, BR, BL on the table, in
-the robot's base frame (m): ``{0: [[x, y], [x, y], [x, y], [x, y]], 1: ...}``. The image
-comes from a file (``--image``) or the RealSense (``--realsense``). The homography is
-written to ``--out`` (JSON, atomically); the residual over the board's own corners is
-printed in mm, and the fit is refused above ``--max-residual-mm``.
+Object-Moving (default): the board file (YAML) maps marker ids to their corners TL, TR,
+BR, BL on the table, in the robot's base frame (m): ``{0: [[x, y], [x, y], [x, y], [x,
+y]], 1: ...}``. The image comes from a file (``--image``) or the RealSense
+(``--realsense``). The homography is written to ``--out`` (JSON, atomically); the
+residual over the board's own corners is printed in mm, and the fit is refused above
+``--max-residual-mm``.
+
+Door-Opening (``--door``): three views of the door's two markers (door panel and lever),
+the door shut, the door opened by hand by more than 5 deg, and the handle pressed down
+with the door shut (``--shut``, ``--opened``, ``--pressed`` files with ``--intrinsics``,
+or ``--realsense``, which asks the operator to set each state and press Enter), and the
+TCP pose of the ready-to-open pose (``--ready-pose``, or read from the robot with
+``--robot-ip``). The result (:class:`~lifespan_sim.hardware.door.DoorCalibration`) is
+``hardware_node``'s ``calibration_file`` for ``task:=door_opening``.
 """
 
 import argparse
@@ -45,11 +54,26 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument('--image', help='an image file of the board')
-    source.add_argument('--realsense', action='store_true', help='one RealSense frame')
-    parser.add_argument('--board', required=True, help='board YAML (ids to table corners)')
-    parser.add_argument('--out', required=True, help='homography JSON to write')
+    source.add_argument('--realsense', action='store_true', help='RealSense frames')
+    source.add_argument('--shut', help='--door: an image of the door shut')
+    parser.add_argument('--board', help='board YAML (ids to table corners)')
+    parser.add_argument('--out', required=True, help='JSON file to write')
     parser.add_argument('--max-residual-mm', type=float, default=2.0)
+    door = parser.add_argument_group('Door-Opening (--door)')
+    door.add_argument('--door', action='store_true', help="calibrate the door's markers")
+    door.add_argument('--opened', help='an image with the door opened by more than 5 deg')
+    door.add_argument('--pressed', help='an image with the handle pressed, the door shut')
+    door.add_argument('--intrinsics', help='fx,fy,cx,cy of the image files (px)')
+    door.add_argument('--ready-pose', help='x,y,z,rx,ry,rz: the TCP in the ready pose')
+    door.add_argument('--robot-ip', help='read the ready pose from the robot instead')
+    door.add_argument('--door-marker', type=int, default=10)
+    door.add_argument('--handle-marker', type=int, default=11)
+    door.add_argument('--marker-size-m', type=float, default=0.06)
     args = parser.parse_args(argv)
+    if args.door:
+        return calibrate_door(args)
+    if not args.board or args.shut:
+        parser.error('the table homography needs --board and --image or --realsense')
     import cv2
     from lifespan_sim.hardware.perception import RealSenseColor, TablePlane
     try:
@@ -75,6 +99,60 @@ def main(argv=None) -> int:
         print('lifespan-calibrate: %s' % exc, file=sys.stderr)
         return 2
     print('saved %s (largest residual on the board %.2f mm)' % (args.out, worst))
+    return 0
+
+
+def _numbers(text: str, n: int, what: str) -> list:
+    values = [float(v) for v in text.split(',')]
+    if len(values) != n or not all(np.isfinite(values)):
+        raise ValueError('%s needs %d finite numbers separated by commas' % (what, n))
+    return values
+
+
+def calibrate_door(args) -> int:
+    """Fit and save a DoorCalibration (see the module docstring); return an exit code."""
+    import cv2
+    from lifespan_sim.hardware.door import DoorCalibration
+    from lifespan_sim.hardware.perception import Intrinsics, RealSenseColor
+    try:
+        if args.realsense:
+            camera = RealSenseColor()
+            try:
+                images = []
+                for state in ('shut', 'opened by hand by 10-30 deg',
+                              'shut, with the handle pressed down by hand'):
+                    input('set the door %s, then press Enter ' % state)
+                    images.append(camera.read()[0])
+                intrinsics = camera.intrinsics
+            finally:
+                camera.close()
+        else:
+            if not (args.opened and args.pressed and args.intrinsics):
+                raise ValueError('--door with --shut needs --opened, --pressed and '
+                                 '--intrinsics')
+            images = []
+            for path in (args.shut, args.opened, args.pressed):
+                image = cv2.imread(path, cv2.IMREAD_COLOR)
+                if image is None:
+                    raise ValueError('%s is not an image' % path)
+                images.append(image)
+            intrinsics = Intrinsics(*_numbers(args.intrinsics, 4, '--intrinsics'))
+        if args.robot_ip:
+            import rtde_receive
+            ready = rtde_receive.RTDEReceiveInterface(args.robot_ip).getActualTCPPose()
+        elif args.ready_pose:
+            ready = _numbers(args.ready_pose, 6, '--ready-pose')
+        else:
+            raise ValueError('give --ready-pose or --robot-ip')
+        calibration = DoorCalibration.calibrate(
+            *images, ready, intrinsics, args.door_marker, args.handle_marker,
+            args.marker_size_m, args.marker_size_m)
+        calibration.save(args.out)
+    except (OSError, ValueError, RuntimeError) as exc:
+        print('lifespan-calibrate: %s' % exc, file=sys.stderr)
+        return 2
+    print('saved %s (hinge axis %s, handle axis %s in the camera frame)' % (
+        args.out, np.round(calibration.hinge_axis, 3), np.round(calibration.handle_axis, 3)))
     return 0
 
 

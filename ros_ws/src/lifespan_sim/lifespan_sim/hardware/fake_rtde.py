@@ -20,6 +20,8 @@ class FakeUr:
     def __init__(self, pose=(0.3, 0.0, 0.3, 3.14159, 0.0, 0.0)):
         self.pose = np.asarray(pose, dtype=float)
         self.wrench = np.zeros(6)
+        #: joint angles the fake reports (it has no kinematics: they do not follow moves)
+        self.q = np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0])
         self.commands: List[tuple] = []
         self.protective_stop = False
         self.emergency_stop = False
@@ -78,6 +80,10 @@ class FakeUr:
             def getActualTCPPose(self):
                 arm._link()
                 return [float('nan')] * 6 if arm.nan_reading else arm.pose.tolist()
+
+            def getActualQ(self):
+                arm._link()
+                return [float('nan')] * 6 if arm.nan_reading else arm.q.tolist()
 
             def getActualTCPForce(self):
                 arm._link()

@@ -82,13 +82,6 @@ class HardwareService:
     def _pose(self, xy, z) -> list:
         return [float(xy[0]), float(xy[1]), float(z)] + [float(v) for v in self.config.tool_rotvec]
 
-    def _move(self, target) -> np.ndarray:
-        pose, _ = self.arm.state()
-        distance = float(np.linalg.norm(np.asarray(target[:3]) - pose[:3]))
-        duration = max(self.arm.envelope.min_move_duration_s,
-                       1.25 * distance / self.arm.envelope.max_tcp_speed_m_s)
-        return self.arm.move_to(target, duration)
-
     def _object(self) -> np.ndarray:
         """Return the object's table position; RobotFault (arm stopped) if tracking is lost."""
         for _ in range(self.config.max_lost_frames + 1):
@@ -113,9 +106,9 @@ class HardwareService:
         try:
             self.arm.check_stops()
             pose, _ = self.arm.state()
-            self._move(self._pose(pose[:2], cfg.clearance_z_m))
-            self._move(self._pose(cfg.start_xy_m, cfg.clearance_z_m))
-            self._move(self._pose(cfg.start_xy_m, cfg.tool_z_m))
+            self.arm.travel(self._pose(pose[:2], cfg.clearance_z_m))
+            self.arm.travel(self._pose(cfg.start_xy_m, cfg.clearance_z_m))
+            self.arm.travel(self._pose(cfg.start_xy_m, cfg.tool_z_m))
             obs, _ = self._obs()
         except (RobotFault, EnvelopeError) as exc:
             return False, 'reset failed: %s' % exc, []
@@ -147,6 +140,10 @@ class HardwareService:
             self._ready = False
         return StepReply(True, '', [float(v) for v in obs], reward, success, bool(truncated),
                          success, LoadHistory.empty(), [float(v) for v in wrench])
+
+    def joint_positions(self) -> np.ndarray:
+        """Return the arm's joint angles (rad)."""
+        return self.arm.joints()
 
     def close(self) -> None:
         """Stop the arm (servoStop, stopScript)."""

@@ -1,5 +1,5 @@
 """
-A synthetic table scene for dry runs and tests of the hardware path without a robot.
+Synthetic scenes for dry runs and tests of the hardware path without a robot.
 
 :class:`SyntheticTable` renders what an oblique camera would see of the table: four ArUco
 board markers at known table corners and the object's red dot, through a fixed
@@ -9,6 +9,10 @@ face: a segment of half-width ``face_half_width_m`` across y, ``contact_m`` ahea
 TCP in +x. An object whose centre the face has passed (and within its width) is moved to
 the face, in x only. It is a stand-in for the camera and the world at the edge
 of hardware this project does not have, not a physics model.
+
+:func:`render_markers` draws ArUco markers at 3D poses through a pinhole camera
+(supersampled: a camera integrates light over each pixel); :class:`SyntheticDoor` uses it
+for the Door-Opening scene (:mod:`lifespan_sim.hardware.door`).
 """
 
 from typing import Dict, List, Tuple
@@ -22,6 +26,74 @@ SCALE_M = 0.5e-3
 CANVAS = (1200, 800)
 #: the canvas spans table x 0.1..0.7 m, y -0.2..0.2 m (base frame)
 ORIGIN_M = (0.1, -0.2)
+
+
+def marker_image(marker_id: int, side_px: int, quiet_px: int) -> np.ndarray:
+    """Return marker ``marker_id`` (grey) with a white quiet zone around it."""
+    dictionary = cv2.aruco.getPredefinedDictionary(DICTIONARY)
+    m = cv2.aruco.generateImageMarker(dictionary, int(marker_id), side_px)
+    return cv2.copyMakeBorder(m, quiet_px, quiet_px, quiet_px, quiet_px,
+                              cv2.BORDER_CONSTANT, value=255)
+
+
+def render_markers(markers, camera_matrix: np.ndarray, image_size=(1280, 960),
+                   supersample: int = 4, background=(128, 128, 128), side_px: int = 400,
+                   quiet_px: int = 80) -> np.ndarray:
+    """
+    Return a BGR image of ArUco markers at poses in the camera frame.
+
+    :param markers: ``(marker_id, R, t, size_m)`` each: the marker's rotation and centre
+        in the camera frame (m), its black square's side (m). Later ones cover earlier.
+    :param camera_matrix: the 3x3 intrinsics K.
+    """
+    w, h = image_size
+    s = float(supersample)
+    big = np.full((h * supersample, w * supersample, 3), background, np.uint8)
+    # pixel centres: x_s = s x + (s - 1) / 2
+    up = np.array([[s, 0, (s - 1) / 2], [0, s, (s - 1) / 2], [0, 0, 1]])
+    for marker_id, r, t, size_m in markers:
+        img = cv2.cvtColor(marker_image(marker_id, side_px, quiet_px), cv2.COLOR_GRAY2BGR)
+        total = side_px + 2 * quiet_px
+        p = size_m / side_px                               # metres per marker pixel
+        half = total * p / 2
+        # marker pixel centre (u, v) -> its plane (X, Y) = ((u + .5) p - half, half - (v + .5) p)
+        a = np.array([[p, 0, 0.5 * p - half], [0, -p, half - 0.5 * p], [0, 0, 1]])
+        hom = up @ camera_matrix @ np.column_stack([r[:, 0], r[:, 1], t]) @ a
+        warped = cv2.warpPerspective(img, hom, (w * supersample, h * supersample),
+                                     flags=cv2.INTER_LINEAR, borderValue=(0, 0, 0))
+        mask = cv2.warpPerspective(np.full(img.shape[:2], 255, np.uint8), hom,
+                                   (w * supersample, h * supersample), flags=cv2.INTER_NEAREST)
+        big[mask > 0] = warped[mask > 0]
+    return cv2.resize(big, (w, h), interpolation=cv2.INTER_AREA)
+
+
+def _attach_after_move(fake_ur, after) -> None:
+    """Call ``after(pose)`` after every successful moveL of ``fake_ur`` (a FakeUr)."""
+    original = fake_ur.control
+
+    def control():
+        c = original()
+        move = c.moveL
+
+        def move_then(pose, *args):
+            ok = move(pose, *args)
+            if ok:
+                after(pose)
+            return ok
+        c.moveL = move_then
+        return c
+    fake_ur.control = control
+
+
+def _source(render):
+    """Return a camera source whose read gives ``render()`` and a 30 Hz stamp."""
+    class Source:
+        stamp = 0.0
+
+        def read(self):
+            self.stamp += 1 / 30
+            return render(), self.stamp
+    return Source()
 
 
 def to_canvas(x: float, y: float) -> Tuple[float, float]:
@@ -74,30 +146,81 @@ class SyntheticTable:
 
     def attach(self, fake_ur) -> None:
         """Push the object after every moveL of ``fake_ur`` (a FakeUr)."""
-        table = self
-        original = fake_ur.control
-
-        def control():
-            c = original()
-            move = c.moveL
-
-            def move_and_push(pose, *args):
-                ok = move(pose, *args)
-                if ok:
-                    table.push(pose[:2])
-                return ok
-            c.moveL = move_and_push
-            return c
-        fake_ur.control = control
+        _attach_after_move(fake_ur, lambda pose: self.push(pose[:2]))
 
     def source(self):
         """Return a camera source of this scene (its read gives an image and a stamp)."""
-        table = self
+        return _source(self.render)
 
-        class Source:
-            stamp = 0.0
 
-            def read(self):
-                self.stamp += 1 / 30
-                return table.render(), self.stamp
-        return Source()
+def _rot(axis, angle: float) -> np.ndarray:
+    return cv2.Rodrigues(np.asarray(axis, dtype=float) * float(angle))[0]
+
+
+class SyntheticDoor:
+    """
+    A synthetic Door-Opening scene: a door marker and a handle marker seen by a camera.
+
+    The door turns about a vertical hinge (camera frame), the handle about the door's
+    normal, carried by the door. Coupled to a FakeUr (:meth:`attach`), the TCP's offset
+    from the ready pose drives them kinematically: pressing down by ``dz`` turns the
+    handle by ``-dz / lever_m`` (to 45 deg); once the handle is past ``unlatch_rad`` (or
+    the door is open) pulling by ``dy`` (-y) opens the door by ``-dy / pull_radius_m`` (to
+    90 deg). A stand-in at the edge of the hardware, not a physics model; the tool's
+    rotation does not act on it.
+    """
+
+    #: camera intrinsics of the synthetic view (640 x 480)
+    K = np.array([[600.0, 0.0, 320.0], [0.0, 600.0, 240.0], [0.0, 0.0, 1.0]])
+    DOOR_ID, HANDLE_ID = 10, 11
+
+    def __init__(self, ready_pose, lever_m: float = 0.10, pull_radius_m: float = 0.35,
+                 unlatch_rad: float = 0.25, marker_m: float = 0.06):
+        self.ready = np.asarray(ready_pose, dtype=float)
+        self.lever_m, self.pull_radius_m = float(lever_m), float(pull_radius_m)
+        self.unlatch_rad, self.marker_m = float(unlatch_rad), float(marker_m)
+        self.handle, self.door = 0.0, 0.0
+        self.hide_door = False
+        #: a door that does not close (an angle, rad), for tests of reset; None: it closes
+        self.jammed_open = None
+        self.hinge_axis = np.array([0.0, 1.0, 0.0])
+        self.hinge_point = np.array([0.30, 0.0, 0.55])
+        self.door_r0 = _rot([0, 1, 0], 0.45) @ _rot([1, 0, 0], np.pi)
+        self.door_t0 = np.array([0.06, -0.06, 0.50])
+        self.handle_r0 = _rot([0, 1, 0], 0.45) @ _rot([1, 0, 0], np.pi)
+        self.handle_t0 = np.array([-0.06, 0.07, 0.48])
+        self.handle_axis = self.handle_r0[:, 2]        # the door's normal
+        self.handle_pivot = self.handle_t0 + 0.07 * self.handle_r0[:, 0]
+
+    def move(self, pose) -> None:
+        """Update the handle and the door from the TCP pose."""
+        dy, dz = float(pose[1] - self.ready[1]), float(pose[2] - self.ready[2])
+        self.handle = float(np.clip(-dz / self.lever_m, 0.0, np.pi / 4))
+        if self.handle >= self.unlatch_rad or self.door > 1e-3:
+            self.door = float(np.clip(-dy / self.pull_radius_m, 0.0, np.pi / 2))
+        if self.jammed_open is not None:
+            self.door = max(self.door, float(self.jammed_open))
+
+    def poses(self):
+        """Return ``[(id, R, t, size)]`` of both markers now, camera frame."""
+        rd = _rot(self.hinge_axis, self.door)
+        door_t = self.hinge_point + rd @ (self.door_t0 - self.hinge_point)
+        rh = _rot(self.handle_axis, self.handle)
+        handle_t = self.handle_pivot + rh @ (self.handle_t0 - self.handle_pivot)
+        handle_t = self.hinge_point + rd @ (handle_t - self.hinge_point)
+        out = [(self.HANDLE_ID, rd @ rh @ self.handle_r0, handle_t, self.marker_m)]
+        if not self.hide_door:
+            out.insert(0, (self.DOOR_ID, rd @ self.door_r0, door_t, self.marker_m))
+        return out
+
+    def render(self) -> np.ndarray:
+        """Return the camera image of the scene now (BGR, 640 x 480)."""
+        return render_markers(self.poses(), self.K, (640, 480), side_px=240, quiet_px=48)
+
+    def attach(self, fake_ur) -> None:
+        """Move the handle and the door after every moveL of ``fake_ur``."""
+        _attach_after_move(fake_ur, self.move)
+
+    def source(self):
+        """Return a camera source of this scene."""
+        return _source(self.render)
