@@ -28,6 +28,7 @@ import argparse
 import concurrent.futures
 import dataclasses
 import fnmatch
+import json
 import os
 import pathlib
 import subprocess
@@ -37,6 +38,7 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from lifespan_tools.atomic import atomic_write
+import numpy as np
 
 OM_TOOLS = ('tool1', 'tool2', 'tool3', 'tool4')
 OM_METHODS = ('ours', 'baseline', 'static', 'torque')
@@ -213,80 +215,114 @@ def _progress(log, result: Dict, n: int, total: int) -> None:
                                      result['seconds']))
 
 
-def _factor(table: Dict, task: str, tool: str, method: str, against: str = 'baseline'):
-    entry = table.get('%s/%s' % (task, tool))
-    if not entry:
-        return None
-    if against == 'baseline':
-        imp = entry['improvement_vs_baseline'].get(method)
-        return imp['rul_mean'] if imp else None
-    m = entry['methods']
-    a, b = m.get(method), m.get(against)
-    if not a or not b or not a['rul_mean']['mean'] or not b['rul_mean']['mean']:
-        return None
-    return {'mean': a['rul_mean']['mean'] / b['rul_mean']['mean'], 'std': None,
-            'n': min(a['rul_mean']['n'], b['rul_mean']['n'])}
+def summaries(eval_dir: pathlib.Path) -> Dict:
+    """Return ``{(task, tool, method): {seed: summary}}`` of the evaluation files."""
+    from lifespan_policy.report import label
+    out: Dict = {}
+    for path in sorted(pathlib.Path(eval_dir).glob('*.json')):
+        report = json.loads(path.read_text())
+        if 'summary' not in report or 'config' not in report:
+            continue
+        c = report['config']
+        summary = dict(report['summary'])
+        ok = [t['rul'] for t in report.get('trials', ())
+              if t['success'] and t['rul'] is not None and np.isfinite(t['rul'])]
+        summary['rul_mean_success'] = float(np.mean(ok)) if ok else None
+        out.setdefault((c['task'], c['tool'], label(c)), {})[c['seed']] = summary
+    return out
 
 
-def _x(f) -> str:
-    if f is None or f['mean'] is None:
-        return 'not run'
-    if f.get('std') is None:
-        return '%.3g× (ratio of the means, %d seeds)' % (f['mean'], f['n'])
-    return '%.3g ± %.3g× (%d seeds)' % (f['mean'], f['std'], f['n'])
+def paired_factor(runs: Dict, task: str, tool: str, method: str,
+                  against: str = 'baseline', key: str = 'rul_mean') -> Dict:
+    """
+    Return the mean-RUL factor of ``method`` over ``against``, paired by seed.
+
+    ``{'factors': [one per common seed], 'why': ''}``; ``why`` says why there is none
+    (not run, no successful trial for ``key='rul_mean_success'``, or a mean RUL <= 0:
+    the tool broke in its first execution).
+    """
+    a, b = runs.get((task, tool, method), {}), runs.get((task, tool, against), {})
+    seeds = sorted(set(a) & set(b))
+    if not seeds:
+        return {'factors': [], 'why': 'not run'}
+    factors = []
+    for seed in seeds:
+        x, y = a[seed][key], b[seed][key]
+        if x is None or y is None:
+            return {'factors': [], 'why': 'undefined: no successful trial'}
+        if x <= 0 or y <= 0:
+            return {'factors': [], 'why': 'undefined: a mean RUL <= 0 (the tool broke in '
+                                          'its first execution)'}
+        factors.append(x / y)
+    return {'factors': factors, 'why': ''}
 
 
-def paper_markdown(table: Dict) -> str:
-    """Return ``paper.md``: each of the paper's figures beside ours."""
+def _x(f: Dict) -> str:
+    v = f['factors']
+    if not v:
+        return f['why']
+    if len(v) == 1:
+        return '%.3g× (1 seed)' % v[0]
+    return '%.3g× (%s; %d seeds)' % (float(np.mean(v)), ', '.join('%.3g' % x for x in v),
+                                     len(v))
+
+
+def _success(runs: Dict, task: str, tool: str, method: str) -> str:
+    seeds = runs.get((task, tool, method))
+    if not seeds:
+        return '–'
+    return '%.2f' % float(np.mean([s['success_rate'] for s in seeds.values()]))
+
+
+def paper_markdown(runs: Dict) -> str:
+    """Return ``paper.md``: each of the paper's figures beside ours (:func:`summaries`)."""
+    om = 'object_moving'
     lines = ['# Beside the paper', '',
-             'Improvement factors are the mean RUL of a method over the mean RUL of '
-             '`baseline` on the same seed, averaged over seeds (lifespan-report).', '',
-             '## Q1: Object-Moving, ours against baseline (paper: %s)' % PAPER[
-                 'object_moving'], '',
-             '| tool | ours / baseline (mean RUL) | success ours | success baseline |',
-             '|---|---|---|---|']
-
-    def success(task, tool, method):
-        m = table.get('%s/%s' % (task, tool), {}).get('methods', {}).get(method)
-        return '%.2f' % m['success_rate']['mean'] if m else '–'
+             'Factors: the mean RUL of a method over the mean RUL of the other on the same '
+             'seed (100 evaluation trials each), averaged over the seeds both have; the '
+             'per-seed factors in brackets. Success rates: mean over seeds.', '',
+             '## Q1: Object-Moving, ours against baseline (paper: %s)' % PAPER[om], '',
+             '| tool | ours / baseline | the same, successful trials only | success ours | '
+             'success baseline |', '|---|---|---|---|---|']
     for tool in OM_TOOLS:
-        lines.append('| %s | %s | %s | %s |' % (
-            tool, _x(_factor(table, 'object_moving', tool, 'ours')),
-            success('object_moving', tool, 'ours'), success('object_moving', tool,
-                                                            'baseline')))
+        lines.append('| %s | %s | %s | %s | %s |' % (
+            tool, _x(paired_factor(runs, om, tool, 'ours')),
+            _x(paired_factor(runs, om, tool, 'ours', key='rul_mean_success')),
+            _success(runs, om, tool, 'ours'), _success(runs, om, tool, 'baseline')))
     lines += ['', '## Q2: ARN against a static reward (paper: ARN higher and steadier on '
-              'all four tools)', '', '| tool | ours / static (mean RUL) | success static |',
+              'all four tools)', '', '| tool | ours / static | success static |',
               '|---|---|---|']
     for tool in OM_TOOLS:
-        lines.append('| %s | %s | %s |' % (tool, _x(_factor(table, 'object_moving', tool,
-                                                            'ours', 'static')),
-                                           success('object_moving', tool, 'static')))
+        static = paired_factor(runs, om, tool, 'ours', 'static')
+        lines.append('| %s | %s | %s |' % (tool, _x(static),
+                                           _success(runs, om, tool, 'static')))
     lines += ['', '## Q3: torque minimisation (paper: some gain on Tools 1, 3, 4; poor on '
               'Tool2, far below ours on Tool4)', '',
-              '| tool | torque / baseline | ours / torque | success torque |', '|---|---|---|---|']
+              '| tool | torque / baseline | ours / torque | success torque |',
+              '|---|---|---|---|']
     for tool in OM_TOOLS:
         lines.append('| %s | %s | %s | %s |' % (
-            tool, _x(_factor(table, 'object_moving', tool, 'torque')),
-            _x(_factor(table, 'object_moving', tool, 'ours', 'torque')),
-            success('object_moving', tool, 'torque')))
+            tool, _x(paired_factor(runs, om, tool, 'torque')),
+            _x(paired_factor(runs, om, tool, 'ours', 'torque')),
+            _success(runs, om, tool, 'torque')))
     lines += ['', '## Q4: Door-Opening, ours against baseline', '',
               '| tool | paper | here | success ours | success baseline |',
               '|---|---|---|---|---|']
     for tool in DOOR_TOOLS:
         lines.append('| %s | %.2f× | %s | %s | %s |' % (
-            tool, PAPER[('door_opening', tool)], _x(_factor(table, 'door_opening', tool,
-                                                            'ours')),
-            success('door_opening', tool, 'ours'), success('door_opening', tool,
-                                                           'baseline')))
+            tool, PAPER[('door_opening', tool)],
+            _x(paired_factor(runs, 'door_opening', tool, 'ours')),
+            _success(runs, 'door_opening', tool, 'ours'),
+            _success(runs, 'door_opening', tool, 'baseline')))
     return '\n'.join(lines) + '\n'
 
 
 def write_reports(out: pathlib.Path) -> pathlib.Path:
     """Write ``OUT/report`` (lifespan-report and paper.md); return paper.md's path."""
     from lifespan_policy.report import write_report
-    table = write_report(out / 'eval', out, out / 'report')
+    write_report(out / 'eval', out, out / 'report')
     path = out / 'report' / 'paper.md'
-    atomic_write(path, paper_markdown(table))
+    atomic_write(path, paper_markdown(summaries(out / 'eval')))
     return path
 
 
