@@ -237,34 +237,38 @@ def paired_factor(runs: Dict, task: str, tool: str, method: str,
     """
     Return the mean-RUL factor of ``method`` over ``against``, paired by seed.
 
-    ``{'factors': [one per common seed], 'why': ''}``; ``why`` says why there is none
-    (not run, no successful trial for ``key='rul_mean_success'``, or a mean RUL <= 0:
-    the tool broke in its first execution).
+    ``{'factors': [one per common seed], 'why': '', 'skipped': n}``; ``why`` says why
+    there is none (not run, or a mean RUL <= 0: the tool broke in its first execution).
+    With ``key='rul_mean_success'`` a seed where either has no successful trial is
+    skipped and counted.
     """
     a, b = runs.get((task, tool, method), {}), runs.get((task, tool, against), {})
     seeds = sorted(set(a) & set(b))
     if not seeds:
-        return {'factors': [], 'why': 'not run'}
-    factors = []
+        return {'factors': [], 'why': 'not run', 'skipped': 0}
+    factors, skipped = [], 0
     for seed in seeds:
         x, y = a[seed][key], b[seed][key]
         if x is None or y is None:
-            return {'factors': [], 'why': 'undefined: no successful trial'}
+            skipped += 1
+            continue
         if x <= 0 or y <= 0:
             return {'factors': [], 'why': 'undefined: a mean RUL <= 0 (the tool broke in '
-                                          'its first execution)'}
+                                          'its first execution)', 'skipped': skipped}
         factors.append(x / y)
-    return {'factors': factors, 'why': ''}
+    why = '' if factors else 'undefined: no seed where both succeeded'
+    return {'factors': factors, 'why': why, 'skipped': skipped}
 
 
 def _x(f: Dict) -> str:
     v = f['factors']
     if not v:
         return f['why']
+    skipped = '; %d seed(s) without a success left out' % f['skipped'] if f['skipped'] else ''
     if len(v) == 1:
-        return '%.3g× (1 seed)' % v[0]
-    return '%.3g× (%s; %d seeds)' % (float(np.mean(v)), ', '.join('%.3g' % x for x in v),
-                                     len(v))
+        return '%.3g× (1 seed%s)' % (v[0], skipped)
+    return '%.3g× (%s; %d seeds%s)' % (float(np.mean(v)), ', '.join('%.3g' % x for x in v),
+                                       len(v), skipped)
 
 
 def _success(runs: Dict, task: str, tool: str, method: str) -> str:
