@@ -137,7 +137,7 @@ def headline(table: dict) -> list:
 
 
 def report(out: pathlib.Path, timesteps: int, seed: int, trials: int, elapsed_s: float):
-    """Write the report folder; return its summary path."""
+    """Write the report folder; return its summary path and the tables."""
     from lifespan_policy.frames import contact_frame
     from lifespan_policy.report import plot_outcomes, write_report
     folder = out / 'report'
@@ -170,7 +170,7 @@ def report(out: pathlib.Path, timesteps: int, seed: int, trials: int, elapsed_s:
            'lifespan_policy README (`lifespan-reproduce` runs the grid).']
     path = folder / 'summary.md'
     path.write_text('\n'.join(md) + '\n')
-    return path
+    return path, table
 
 
 def main(argv=None) -> int:
@@ -197,7 +197,8 @@ def main(argv=None) -> int:
         print('main job: evaluating both policies on %d trials' % args.trials, flush=True)
         evaluate(out, args.trials)
         print('main job: writing the report', flush=True)
-        path = report(out, args.timesteps, args.seed, args.trials, time.time() - t0)
+        path, table = report(out, args.timesteps, args.seed, args.trials,
+                             time.time() - t0)
     except (RuntimeError, OSError, ValueError) as exc:
         print('main job: %s' % exc, file=sys.stderr)
         return 1
@@ -205,7 +206,7 @@ def main(argv=None) -> int:
         print('main job: stopped; run it again to continue from the checkpoints',
               file=sys.stderr)
         return 130
-    print('\n'.join(headline(json.loads((path.parent / 'report.json').read_text()))))
+    print('\n'.join(headline(table)))
     print('\nmain job: done in %.1f min. Report: %s' % ((time.time() - t0) / 60.0, path))
     return 0
 

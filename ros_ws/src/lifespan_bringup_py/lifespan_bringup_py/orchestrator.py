@@ -87,7 +87,7 @@ def declared_parameters(kinds) -> Dict[str, Dict[str, tuple]]:
                 overrides = [Parameter(n, value=v)
                              for n, v in _CHECK_OVERRIDES.get(kind, {}).items()]
                 node = node_class(kind)(context=context, parameter_overrides=overrides)
-                names = sorted(node._parameters)
+                names = sorted(node.list_parameters([], 0).names)
                 schemas[kind] = {
                     n: (node.get_parameter(n).type_, d)
                     for n, d in zip(names, node.describe_parameters(names))}

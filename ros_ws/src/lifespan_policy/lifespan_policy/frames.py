@@ -17,9 +17,9 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402, I100 - after selecting the backend
 import numpy as np  # noqa: E402
 
-#: a camera close to the tool and the object (eye, target), Object-Moving
+#: a camera close to the tool and the object (eye, target), Object-Moving; Door-Opening
+#: keeps its env's own camera
 OBJECT_CAMERA = ((0.34, 0.52, 0.40), (0.44, 0.0, 0.04))
-DOOR_CAMERA = ((0.25, -0.75, 0.7), (0.45, 0.0, 0.05))
 
 
 def _peak(history) -> float:
@@ -49,7 +49,6 @@ def contact_frame(run_dir, path, seed: int = 10_000, title: str = '') -> dict:
     else:
         env = DoorOpeningEnv(DoorOpeningConfig(tool=config.tool, **config.env_overrides),
                              render_mode='rgb_array')
-        env.camera = DOOR_CAMERA
     env.image_size = (480, 360)
     try:
         obs, _ = env.reset(seed=seed)
