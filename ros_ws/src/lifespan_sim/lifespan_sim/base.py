@@ -187,6 +187,9 @@ class ToolTaskEnv(gym.Env):
             if self.substep_hook is not None:
                 self.substep_hook(k)
         self._command = np.array(waypoints[-1], dtype=float)
+        #: the largest flange |force| over the substeps (the step reply's peak_force_n)
+        self.last_peak_force_n = float(np.max(np.linalg.norm(np.asarray(wrenches)[:, :3],
+                                                             axis=1)))
         loads = recorder.history()
         self.history.append(loads)
         return loads, np.median(np.asarray(wrenches), axis=0)

@@ -37,6 +37,7 @@ from typing import Optional, Tuple
 
 import gymnasium as gym
 from lifespan_sim.base import check_ranges, draw, TaskConfig, ToolTaskEnv
+from lifespan_sim.tasks import DoorOpeningTask
 import numpy as np
 
 # Tool axes in the world at rotation 0 (columns): x = -world z, y = world y, z = world x.
@@ -154,6 +155,7 @@ class DoorOpeningEnv(ToolTaskEnv):
                  render_mode: Optional[str] = None, gui: bool = False):
         super().__init__(config.tool, config.physics_hz, render_mode, gui)
         self.config = config
+        self.task = DoorOpeningTask(config)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(5,), dtype=np.float32)
         self.door = self._build_door()
@@ -293,16 +295,11 @@ class DoorOpeningEnv(ToolTaskEnv):
         loads, wrench = self.move(way, cfg.substeps, before_substep=self._springs)
         self._steps += 1
         obs = self._obs()
-        door = float(obs[4])
-        success = door >= cfg.target_angle_rad
-        truncated = (not success) and self._steps >= cfg.max_episode_steps
-        self._done = success or truncated
-        info = {'loads': loads, 'task_success': bool(success),
+        out = self.task.outcome(obs, self._steps)
+        self._done = out.success or out.truncated
+        info = {'loads': loads, 'task_success': out.success,
                 'ee_wrench': wrench, 'params': dict(self.params)}
-        reward = door / cfg.target_angle_rad
-        if success and cfg.success_bonus:
-            reward *= 1 + cfg.max_episode_steps - self._steps
-        return obs, reward, bool(success), bool(truncated), info
+        return obs, out.reward, out.success, out.truncated, info
 
     def _obs(self) -> np.ndarray:
         pos, rot = self.robot.tool_pose()

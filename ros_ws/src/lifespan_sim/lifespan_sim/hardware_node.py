@@ -12,9 +12,14 @@ the object's pose (``~/object_pose``, frame ``base``) or the door's state (``~/d
 ``door_hinge`` and ``door_handle``); ``~/tool_loads`` stays silent (no contact sensing on
 the real tool).
 
-``fake_robot:=true`` runs a dry run without hardware: the ur_rtde fake and a synthetic
-camera of the table or the door (:mod:`~lifespan_sim.hardware.synthetic`), calibrated at
-start.
+``fake_robot:=true`` runs a dry run without hardware: the model of ur_rtde
+(:mod:`~lifespan_sim.hardware.fake_rtde`, on its virtual clock) and a synthetic camera of
+the table or the door (:mod:`~lifespan_sim.hardware.synthetic`), calibrated at start.
+
+After a protective or emergency stop (or a lost link, or lost tracking) the step or reset
+answers ``success=false`` with ``robot_fault=true``. The operator clears the cause on the
+pendant and calls ``~/clear_fault`` (std_srvs/Trigger): the node re-uploads the control
+script, re-arms the watchdog and checks the arm, and the next reset works; no restart.
 
 On shutdown (SIGINT/SIGTERM) the arm is stopped in ``finally`` (``servoStop``,
 ``stopScript``, directly through ur_rtde).
@@ -35,6 +40,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 TASKS = ('object_moving', 'door_opening')
 
@@ -88,6 +94,7 @@ class HardwareNode(Node):
             calibration = self._calibration(p['calibration_file'])
             arm = UrArm(rtde_control.RTDEControlInterface(p['robot_ip']),
                         rtde_receive.RTDEReceiveInterface(p['robot_ip']), envelope)
+            self.arm = arm
             self.service = self._make_service(arm, RealSenseColor(), calibration, p['tool'])
         self.guard = CallbackGuard(self.get_logger())
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
@@ -98,6 +105,7 @@ class HardwareNode(Node):
             self.state_pub = self.create_publisher(JointState, '~/door_state', 10)
         self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
+        self.create_service(Trigger, '~/clear_fault', self.guard.service(self._on_clear))
         self.get_logger().info('hardware_node serving %s (%s)' % (
             self.task, 'dry run: fake robot, synthetic camera' if p['fake_robot'] else
             p['robot_ip'] or 'no robot'))
@@ -113,9 +121,13 @@ class HardwareNode(Node):
         if self.task == 'object_moving':
             from lifespan_sim.hardware.service import HardwareObjectMovingConfig, \
                 HardwareService
-            return HardwareService(arm, camera, calibration, HardwareObjectMovingConfig())
+            from lifespan_sim.object_moving import ObjectMovingConfig
+            return HardwareService(arm, camera, calibration, HardwareObjectMovingConfig(
+                task=ObjectMovingConfig(tool=tool)))
+        from lifespan_sim.door_opening import DoorOpeningConfig
         from lifespan_sim.hardware.door import HardwareDoorConfig, HardwareDoorService
-        return HardwareDoorService(arm, camera, calibration, HardwareDoorConfig(tool=tool))
+        return HardwareDoorService(arm, camera, calibration, HardwareDoorConfig(
+            task=DoorOpeningConfig(tool=tool)))
 
     def _dry_run(self, p, envelope):
         """Return the service over the ur_rtde fake and a synthetic scene, calibrated."""
@@ -130,18 +142,31 @@ class HardwareNode(Node):
             from lifespan_sim.hardware.door import dry_run_door
             self.fake, scene, calibration = dry_run_door(p['tool'])
         scene.attach(self.fake)
-        arm = UrArm(self.fake.control(), self.fake.receive(), envelope)
+        self.scene = scene
+        arm = UrArm(self.fake.control(), self.fake.receive(), envelope, clock=self.fake.clock)
+        self.arm = arm
         return self._make_service(arm, scene.source(), calibration, p['tool'])
 
     def _on_reset(self, request, response):
         if self.service is None:
             response.success, response.message = False, self.why
             return response
-        ok, message, obs = self.service.reset(int(request.seed))
+        reply = self.service.reset(int(request.seed))
+        response.success, response.message = bool(reply.success), str(reply.message)
+        response.observation = [float(v) for v in reply.observation]
+        response.robot_fault = bool(reply.robot_fault)
+        response.start_refused = bool(reply.start_refused)
+        if not reply.success:
+            self.get_logger().error(reply.message)
+        return response
+
+    def _on_clear(self, request, response):
+        if self.service is None:
+            response.success, response.message = False, self.why
+            return response
+        ok, message = self.service.clear_fault()
         response.success, response.message = bool(ok), str(message)
-        response.observation = [float(v) for v in obs]
-        if not ok:
-            self.get_logger().error(message)
+        (self.get_logger().info if ok else self.get_logger().error)(message)
         return response
 
     def _on_step(self, request, response):

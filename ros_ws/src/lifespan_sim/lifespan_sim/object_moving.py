@@ -22,6 +22,7 @@ from typing import Optional, Tuple
 
 import gymnasium as gym
 from lifespan_sim.base import check_ranges, draw, TaskConfig, ToolTaskEnv
+from lifespan_sim.tasks import ObjectMovingTask
 import numpy as np
 
 
@@ -74,6 +75,7 @@ class ObjectMovingEnv(ToolTaskEnv):
                  render_mode: Optional[str] = None, gui: bool = False):
         super().__init__(config.tool, config.physics_hz, render_mode, gui)
         self.config = config
+        self.task = ObjectMovingTask(config)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
         c = self.client
@@ -151,16 +153,11 @@ class ObjectMovingEnv(ToolTaskEnv):
         loads, wrench = self.move(way, cfg.substeps)
         self._steps += 1
         obs = self._obs()
-        d_goal = np.abs(obs[2:])
-        d_ee = float(np.linalg.norm(obs[:2]))
-        reward = -float(d_goal[0] + d_goal[1] + cfg.alpha_dis * d_ee)
-        success = bool(np.linalg.norm(obs[2:]) <= cfg.goal_radius_m)
-        terminated = success
-        truncated = (not terminated) and self._steps >= cfg.max_episode_steps
-        self._done = terminated or truncated
+        out = self.task.outcome(obs, self._steps)
+        self._done = out.success or out.truncated
         info = {'loads': loads, 'ee_wrench': wrench,
-                'task_success': success, 'params': dict(self.params)}
-        return obs, reward, terminated, truncated, info
+                'task_success': out.success, 'params': dict(self.params)}
+        return obs, out.reward, out.success, out.truncated, info
 
     # -- helpers ------------------------------------------------------------------------
     def object_xy(self) -> np.ndarray:

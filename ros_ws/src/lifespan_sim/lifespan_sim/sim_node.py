@@ -40,6 +40,8 @@ TASKS = {
 def fill_step_response(reply, response) -> bool:
     """Copy a :class:`~lifespan_sim.sim_service.StepReply` into a StepEpisode response."""
     response.success, response.message = bool(reply.success), str(reply.message)
+    response.robot_fault = bool(reply.robot_fault)
+    response.peak_force_n = float(reply.peak_force_n)
     if not reply.success:
         return False
     response.observation = [float(v) for v in reply.observation]

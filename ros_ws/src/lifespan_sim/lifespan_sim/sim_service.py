@@ -33,6 +33,8 @@ class StepReply:
     task_success: bool = False
     loads: LoadHistory = field(default_factory=LoadHistory.empty)
     wrench: List[float] = field(default_factory=lambda: [0.0] * 6)
+    robot_fault: bool = False
+    peak_force_n: float = 0.0
 
 
 class SimService:
@@ -107,8 +109,10 @@ class SimService:
                              % (type(exc).__name__, exc))
         if terminated or truncated:
             self._ready = False
+        peak = float(getattr(self.env.unwrapped, 'last_peak_force_n', 0.0))
         return StepReply(True, '', observation, reward, bool(terminated), bool(truncated),
-                         bool(info.get('task_success', False)), loads, wrench)
+                         bool(info.get('task_success', False)), loads, wrench,
+                         peak_force_n=peak if math.isfinite(peak) else 0.0)
 
 
 def step_problem(ready: bool, action: List[float], size: int) -> str:

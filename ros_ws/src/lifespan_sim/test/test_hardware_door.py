@@ -22,8 +22,9 @@ import pytest
 def rig():
     fake, door, calibration = dry_run_door('tool1')
     door.attach(fake)
-    service = HardwareDoorService(UrArm(fake.control(), fake.receive()), door.source(),
-                                  calibration, HardwareDoorConfig(tool='tool1'))
+    arm = UrArm(fake.control(), fake.receive(), clock=fake.clock, keepalive=False)
+    service = HardwareDoorService(arm, door.source(), calibration,
+                                  HardwareDoorConfig(task=DoorOpeningConfig(tool='tool1')))
     return fake, door, calibration, service
 
 
@@ -103,8 +104,9 @@ def test_a_rotation_action_turns_the_tool_about_base_x(rig):
 def test_reset_refuses_a_door_that_did_not_shut(rig):
     _, door, _, service = rig
     door.jammed_open = math.radians(10.0)
-    ok, message, _ = service.reset()
-    assert not ok and 'not back within 2.0 deg' in message
+    reply = service.reset()
+    assert not reply.success and 'not back within 2.0 deg' in reply.message
+    assert reply.start_refused and not reply.robot_fault
     assert not service.step([0, 0, 0]).success
 
 
@@ -114,19 +116,31 @@ def test_lost_markers_stop_the_arm_and_fail_the_step(rig):
     door.hide_door = True
     reply = service.step([0, 0, -0.2])
     assert not reply.success and 'lost for more than 3 frames' in reply.message
-    assert [c[0] for c in fake.commands][-2:] == ['servoStop', 'stopScript']
+    assert reply.robot_fault and [c[0] for c in fake.commands][-1] == 'stopL'
     assert not service.step([0, 0, 0]).success          # not counted: reset first
 
 
 def test_a_protective_stop_fails_the_step_and_nothing_is_unlocked(rig):
     fake, _, _, service = rig
     assert service.reset()[0]
-    fake.protective_stop = True
+    fake.trigger_protective_stop()
     reply = service.step([0, 0, -0.2])
-    assert not reply.success and 'protective stop' in reply.message
+    assert not reply.success and 'protective stop' in reply.message and reply.robot_fault
     assert not fake.commands or 'unlock' not in str(fake.commands)
     ok, message, _ = service.reset()
     assert not ok and 'protective stop' in message
+    fake.clock.sleep(5.0)
+    fake.operator_clear()
+    assert service.clear_fault()[0]
+    assert service.reset()[0]
+
+
+def test_a_rotation_only_turn_takes_about_the_control_period(rig):
+    fake, _, _, service = rig
+    assert service.reset()[0]
+    t0 = fake.t
+    assert service.step([1.0, 0.0, 0.0]).success               # 0.3 rad, no translation
+    assert fake.t - t0 < 1.0
 
 
 def test_joint_angles_are_read_and_a_nan_reading_is_a_fault(rig):

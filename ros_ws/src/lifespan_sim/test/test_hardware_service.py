@@ -1,4 +1,4 @@
-"""The hardware reset/step core with the ur_rtde fake and a synthetic camera."""
+"""The hardware reset/step core with the model of ur_rtde and a synthetic camera."""
 
 import math
 
@@ -14,11 +14,12 @@ import pytest
 
 @pytest.fixture
 def rig():
-    fake = FakeUr(pose=(0.30, 0.10, 0.20, math.pi, 0.0, 0.0))
+    fake = FakeUr(pose=(0.30, 0.10, 0.20, math.pi, 0.0, 0.0), real_time_factor=0.0)
     table = SyntheticTable(object_xy=(0.44, 0.0))
     table.attach(fake)
     plane = TablePlane.calibrate(table.render(), table.board)
-    service = HardwareService(UrArm(fake.control(), fake.receive()), table.source(), plane)
+    arm = UrArm(fake.control(), fake.receive(), clock=fake.clock, keepalive=False)
+    service = HardwareService(arm, table.source(), plane)
     return fake, table, service
 
 
@@ -59,21 +60,62 @@ def test_lost_tracking_stops_the_arm_and_ends_the_episode(rig):
     assert service.reset()[0]
     table.hide_object = True
     reply = service.step([1.0, 0.0])
-    assert not reply.success and 'tracking lost' in reply.message
-    assert [c[0] for c in fake.commands][-2:] == ['servoStop', 'stopScript']
+    assert not reply.success and 'tracking lost' in reply.message and reply.robot_fault
+    assert [c[0] for c in fake.commands][-1] == 'stopL'
     assert 'no episode' in service.step([1.0, 0.0]).message
 
 
-def test_a_protective_stop_fails_the_step_and_reset_until_the_operator_clears_it(rig):
+def test_a_protective_stop_fails_the_step_and_reset_until_the_fault_is_cleared(rig):
     fake, table, service = rig
     assert service.reset()[0]
-    fake.protective_stop = True
+    fake.trigger_protective_stop()
     reply = service.step([1.0, 0.0])
-    assert not reply.success and 'protective stop' in reply.message
-    ok, message, _ = service.reset()
-    assert not ok and 'protective stop' in message
-    fake.protective_stop = False                                  # the operator, on the pendant
+    assert not reply.success and 'protective stop' in reply.message and reply.robot_fault
+    reply = service.reset()
+    assert not reply.success and 'protective stop' in reply.message and reply.robot_fault
+    ok, message = service.clear_fault()
+    assert not ok and 'protective stop' in message                # not unlocked yet
+    fake.clock.sleep(5.0)
+    fake.operator_clear()                                         # the operator, on the pendant
+    reply = service.reset()
+    assert not reply.success and 'control script is not running' in reply.message
+    ok, message = service.clear_fault()
+    assert ok, message
     assert service.reset()[0]
+
+
+def test_the_first_reset_and_a_pause_work_under_the_watchdog(rig):
+    """The reset legs take about 1 s: the old blocking moves starved a 2 Hz watchdog."""
+    fake, table, service = rig
+    service.arm.wait(1.0)                                         # the camera starting
+    assert service.reset()[0]
+    assert fake.program_running
+    assert not [e for e in fake.events if e[1] == 'program_stopped']
+
+
+def test_reset_refuses_until_the_object_is_put_back(rig):
+    fake, table, service = rig
+    assert service.reset()[0]
+    for _ in range(20):
+        reply = service.step([1.0, 0.1])
+        if reply.terminated or reply.truncated:
+            break
+    assert reply.task_success
+    n = len(fake.moves())
+    reply = service.reset()
+    assert not reply.success and reply.start_refused and not reply.robot_fault
+    assert 'put the object back' in reply.message
+    assert len(fake.moves()) == n                                  # the arm did not move
+    table.object_xy = np.array([0.44, 0.01])                      # the operator puts it back
+    assert service.reset()[0]
+
+
+def test_a_step_reports_the_peak_force_of_its_samples(rig):
+    fake, table, service = rig
+    assert service.reset()[0]
+    fake.force_fn = lambda f: [0.0, 0.0, 30.0 if f.t % 0.1 < 0.05 else 5.0, 0.0, 0.0, 0.0]
+    reply = service.step([1.0, 0.0])
+    assert reply.success and reply.peak_force_n == pytest.approx(30.0)
 
 
 def test_bad_actions_are_refused_and_nothing_is_sent(rig):

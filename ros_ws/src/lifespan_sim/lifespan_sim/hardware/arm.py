@@ -1,19 +1,48 @@
 """
-The UR5e through ur_rtde, behind the safety envelope.
+The UR5e through ur_rtde, behind the safety envelope, watched while it moves.
 
 :class:`UrArm` takes the two ur_rtde interfaces (``RTDEControlInterface``,
-``RTDEReceiveInterface``, or :mod:`~lifespan_sim.hardware.fake_rtde` in tests) and makes
-every move go through :class:`~lifespan_sim.hardware.envelope.SafetyEnvelope` first.
-ur_rtde returns False from a command during a protective or emergency stop instead of
-raising: every return value is checked, and a False, a stop, a lost connection or a
-non-finite reading raises :class:`RobotFault`. A protective stop is never unlocked here
-(that is the operator's, on the pendant). :meth:`UrArm.stop` runs ``servoStop`` and
-``stopScript`` directly, each in its own ``try``, for ``finally`` blocks and signals.
+``RTDEReceiveInterface``, or :mod:`~lifespan_sim.hardware.fake_rtde` in tests) and a clock
+(:class:`WallClock` on the robot, the fake's virtual clock in tests). Every move goes
+through :class:`~lifespan_sim.hardware.envelope.SafetyEnvelope` first, then runs as an
+*asynchronous* ``moveL`` under a monitoring loop at ``loop_hz`` (default 125 Hz) that
+
+- kicks ur_rtde's watchdog (``setWatchdog`` arms ``rtde_set_watchdog(..., "stop")``: the
+  control script stops if no RTDE input arrives for 1/f s; a blocking ``moveL`` sends
+  none while it runs, so a blocking move longer than 1/f s would be cut);
+- samples ``getActualTCPForce`` and ``getActualTCPPose`` every period and returns the
+  series (:class:`Motion`), its peak force and the last wrench;
+- stops the arm (``stopL``) at the first sample with a force over ``max_tcp_force_n``.
+
+The watchdog is armed at ``loop_hz / watchdog_divisor`` (25 Hz at 125 Hz: 40 ms without a
+kick stops the script). Between moves a keep-alive thread kicks it at the loop rate, so a
+pause (a camera starting, a learner thinking) does not stop the script, while a dead
+process does. Every ur_rtde call is made under one lock (the interfaces are not
+thread-safe).
+
+ur_rtde returns False from a command during a stop, and when the control script is not
+running, instead of raising; every return value is checked, and a False, a stop, a lost
+link (``isConnected()``: the receive getters keep returning the last state after a link is
+lost) or a non-finite reading raises :class:`RobotFault`. Nothing is unlocked here (that is
+the operator's, on the pendant). After the operator has cleared the cause,
+:meth:`UrArm.clear_fault` reconnects if needed, re-uploads the control script, re-arms
+the watchdog and checks that the arm is ready; a fault that remains is named.
+:meth:`UrArm.stop` (``stopL`` and ``stopScript``, each tried) is for ``finally`` blocks
+and signals.
+
+Rotation: a ``moveL`` is timed by the longer of its translation and its rotation, with
+``speed`` and ``acceleration`` read as m/s and m/s^2 for the one and rad/s and rad/s^2
+for the other (see rule 4 of :mod:`~lifespan_sim.hardware.fake_rtde`), so a rotation-only
+door step gets an angular speed instead of crawling at 1 mm/s.
 """
 
-from typing import Tuple
+from dataclasses import dataclass, field
+import math
+import threading
+import time
+from typing import List, Optional, Tuple
 
-from lifespan_sim.hardware.envelope import SafetyEnvelope
+from lifespan_sim.hardware.envelope import rotation_angle, SafetyEnvelope
 import numpy as np
 
 
@@ -21,23 +50,116 @@ class RobotFault(RuntimeError):
     """The arm cannot go on (stop, refused command, lost connection, bad reading)."""
 
 
+class WallClock:
+    """Real time: ``now`` is ``time.monotonic``, ``sleep`` is ``time.sleep``."""
+
+    @staticmethod
+    def now() -> float:
+        """Return monotonic seconds."""
+        return time.monotonic()
+
+    @staticmethod
+    def sleep(seconds: float) -> None:
+        """Sleep for ``seconds``."""
+        if seconds > 0:
+            time.sleep(seconds)
+
+
+@dataclass
+class Motion:
+    """
+    What the monitoring loop saw during one move.
+
+    :param times: sample times from the move's start, s.
+    :param wrenches: TCP wrench samples (n, 6), N and N m.
+    :param poses: TCP pose samples (n, 6).
+    """
+
+    times: List[float] = field(default_factory=list)
+    wrenches: List[np.ndarray] = field(default_factory=list)
+    poses: List[np.ndarray] = field(default_factory=list)
+
+    @property
+    def peak_force_n(self) -> float:
+        """Return the largest sampled |F| (0 when nothing was sampled)."""
+        return max((float(np.linalg.norm(w[:3])) for w in self.wrenches), default=0.0)
+
+    @property
+    def wrench(self) -> np.ndarray:
+        """Return the last sampled wrench (zeros when nothing was sampled)."""
+        return self.wrenches[-1] if self.wrenches else np.zeros(6)
+
+    def extend(self, other: 'Motion') -> None:
+        """Append another move's samples (their times continue this one's)."""
+        offset = self.times[-1] if self.times else 0.0
+        self.times += [offset + t for t in other.times]
+        self.wrenches += other.wrenches
+        self.poses += other.poses
+
+
+class MotionFault(RobotFault):
+    """A fault during a move; :attr:`motion` holds what was sampled until then."""
+
+    def __init__(self, message: str, motion: Motion):
+        super().__init__(message)
+        self.motion = motion
+
+
+def move_profile(distance_m: float, angle_rad: float, duration_s: float,
+                 max_speed_m_s: float, max_turn_rad_s: float) -> Tuple[float, float]:
+    """
+    Return (speed, acceleration) for a moveL that takes about ``duration_s``.
+
+    A trapezoid with a third of the time each to accelerate, cruise and decelerate: peak
+    1.5 L / T, acceleration 4.5 L / T^2, on the longer of the translation (m) and the
+    rotation (rad). The peak is capped by the envelope's speed (or turning rate), so a move
+    at the envelope's mean speed takes somewhat longer than ``duration_s``.
+    """
+    translation = distance_m >= angle_rad
+    length = max(distance_m, angle_rad, 1e-6)
+    cap = max_speed_m_s if translation else max_turn_rad_s
+    speed = min(1.5 * length / duration_s, cap)
+    acceleration = min(max(4.5 * length / duration_s ** 2, 0.1), 4.0)
+    return float(speed), float(acceleration)
+
+
 class UrArm:
     """
-    Checked Cartesian moves of a UR arm (see the module docstring).
+    Checked, monitored Cartesian moves of a UR arm (see the module docstring).
 
     :param control: an ``RTDEControlInterface`` (or its fake).
     :param receive: an ``RTDEReceiveInterface`` (or its fake).
     :param envelope: the limits every command is checked against.
-    :param acceleration: moveL's TCP acceleration (m/s^2).
-    :param watchdog_hz: the controller stops the program if not kicked this often.
+    :param clock: ``now()`` and ``sleep(s)``; the fake's virtual clock in tests.
+    :param loop_hz: the monitoring loop's rate (>= 100 Hz).
+    :param watchdog_divisor: the watchdog is armed at ``loop_hz / watchdog_divisor``.
+    :param stop_deceleration: ``stopL``'s deceleration, m/s^2.
+    :param keepalive: kick the watchdog from a thread between moves.
     """
 
     def __init__(self, control, receive, envelope: SafetyEnvelope = SafetyEnvelope(),
-                 acceleration: float = 0.5, watchdog_hz: float = 2.0):
+                 clock=None, loop_hz: float = 125.0, watchdog_divisor: float = 5.0,
+                 stop_deceleration: float = 10.0, keepalive: bool = True):
+        if not (100.0 <= loop_hz <= 500.0) or watchdog_divisor < 1.0:
+            raise ValueError('loop_hz must lie in [100, 500] Hz and watchdog_divisor >= 1')
         self.control, self.receive, self.envelope = control, receive, envelope
-        self.acceleration = float(acceleration)
-        self._call(self.control.setWatchdog, 'setWatchdog', float(watchdog_hz))
+        self.clock = clock or WallClock()
+        self.period_s = 1.0 / float(loop_hz)
+        self.watchdog_hz = float(loop_hz) / float(watchdog_divisor)
+        self.stop_deceleration = float(stop_deceleration)
+        self.lock = threading.RLock()
+        self._closing = threading.Event()
+        self.last_motion = Motion()
+        self.keepalive_failures = 0
+        with self.lock:
+            self._call(self.control.setWatchdog, 'setWatchdog', self.watchdog_hz)
+        self._thread = None
+        if keepalive:
+            self._thread = threading.Thread(target=self._keep_alive, name='ur_watchdog',
+                                            daemon=True)
+            self._thread.start()
 
+    # -- ur_rtde calls -------------------------------------------------------------------
     @staticmethod
     def _query(fn, what: str, *args):
         try:
@@ -49,15 +171,39 @@ class UrArm:
         """Send a command; a False return (ur_rtde's way to refuse) is a fault."""
         if self._query(fn, what, *args) is False:
             self.check_stops()
-            raise RobotFault('%s was refused by the controller' % what)
+            raise RobotFault('%s was refused by the controller (the control script is not '
+                             'running: a stop or the watchdog ended it; clear the fault)'
+                             % what)
+
+    def _keep_alive(self) -> None:
+        while not self._closing.is_set():
+            with self.lock:
+                try:
+                    if self._query(self.control.kickWatchdog, 'kickWatchdog') is False:
+                        self.keepalive_failures += 1
+                except RobotFault:
+                    self.keepalive_failures += 1
+            self.clock.sleep(self.period_s)
 
     def check_stops(self) -> None:
-        """Raise RobotFault during a protective or emergency stop."""
+        """Raise RobotFault during a stop, on a lost link, or with no control script."""
+        if not self._query(self.receive.isConnected, 'isConnected') or \
+                not self._query(self.control.isConnected, 'isConnected'):
+            raise RobotFault('the connection to the robot is lost (check the network, then '
+                             'clear the fault)')
         if self._query(self.receive.isEmergencyStopped, 'isEmergencyStopped'):
-            raise RobotFault('emergency stop: release it and restart the program by hand')
+            raise RobotFault('emergency stop: release it, power on and release the brakes '
+                             'on the pendant, then clear the fault')
         if self._query(self.receive.isProtectiveStopped, 'isProtectiveStopped'):
-            raise RobotFault('protective stop: find the cause, then unlock it on the '
-                             'pendant (never done automatically)')
+            raise RobotFault('protective stop: find the cause, unlock it on the pendant '
+                             '(never done automatically), then clear the fault')
+
+    def check_ready(self) -> None:
+        """Raise RobotFault unless the arm can take a command now."""
+        self.check_stops()
+        if not self._query(self.control.isProgramRunning, 'isProgramRunning'):
+            raise RobotFault('the control script is not running (a stop or the watchdog '
+                             'ended it): clear the fault')
 
     def state(self) -> Tuple[np.ndarray, np.ndarray]:
         """Return the TCP pose (x, y, z, rx, ry, rz) and TCP wrench, checked finite."""
@@ -77,43 +223,148 @@ class UrArm:
             raise RobotFault('the robot sent non-finite or malformed joint angles')
         return q
 
-    def move_to(self, target, duration_s: float) -> np.ndarray:
+    # -- moves ---------------------------------------------------------------------------
+    def move_to(self, target, duration_s: float) -> Motion:
         """
-        Move linearly to ``target`` in about ``duration_s``; return the wrench after it.
+        Move linearly to ``target`` in about ``duration_s``, watched; return the samples.
 
-        EnvelopeError (nothing sent) if the move is outside the envelope; RobotFault (the
-        arm stopped) on a stop, a refused command or a force over the limit.
+        EnvelopeError (nothing sent) if the move is outside the envelope; MotionFault (the
+        arm stopped) on a stop, a refused command, a lost link or a force over the limit.
         """
-        self.check_stops()
-        pose, wrench = self.state()
-        self.envelope.check_move(pose, target, duration_s)      # raises: nothing sent
-        self._check_force(wrench)
-        self._call(self.control.kickWatchdog, 'kickWatchdog')
-        distance = float(np.linalg.norm(np.asarray(target[:3], float) - pose[:3]))
-        speed = min(self.envelope.max_tcp_speed_m_s, max(distance / duration_s, 1e-3))
-        self._call(self.control.moveL, 'moveL', [float(v) for v in target], speed,
-                   self.acceleration)
-        _, wrench = self.state()
-        self._check_force(wrench)
-        return wrench
+        with self.lock:
+            self.check_ready()
+            pose, wrench = self.state()
+            self.envelope.check_move(pose, target, duration_s)      # raises: nothing sent
+            motion = Motion([0.0], [wrench], [pose])
+            self._check_force(wrench, motion)
+            target = [float(v) for v in target]
+            distance = float(np.linalg.norm(np.asarray(target[:3]) - pose[:3]))
+            angle = rotation_angle(pose[3:], target[3:])
+            speed, acceleration = move_profile(distance, angle, duration_s,
+                                               self.envelope.max_tcp_speed_m_s,
+                                               self.envelope.max_tcp_turn_rad_s)
+            self._call(self.control.kickWatchdog, 'kickWatchdog')
+            self._call(self.control.moveL, 'moveL', target, speed, acceleration, True)
+            self._watch(motion, np.asarray(target), 3.0 * duration_s + 1.0)
+            self.last_motion = motion
+            return motion
 
-    def travel(self, target) -> np.ndarray:
-        """Move to ``target`` at 80% of the envelope's speed (reset legs); see move_to."""
+    def _watch(self, motion: Motion, target: np.ndarray, timeout_s: float) -> None:
+        t0 = self.clock.now()
+        while True:
+            self.clock.sleep(self.period_s)
+            try:
+                self._call(self.control.kickWatchdog, 'kickWatchdog')
+                pose, wrench = self.state()
+                self.check_stops()
+            except RobotFault as exc:
+                raise MotionFault(str(exc), motion) from exc
+            motion.times.append(self.clock.now() - t0)
+            motion.wrenches.append(wrench)
+            motion.poses.append(pose)
+            self._check_force(wrench, motion)
+            if self._query(self.control.getAsyncOperationProgress,
+                           'getAsyncOperationProgress') < 0:
+                break
+            if self.clock.now() - t0 > timeout_s:
+                self._stop_motion()
+                raise MotionFault('the move did not finish within %.1f s: the arm was stopped'
+                                  % timeout_s, motion)
         pose, _ = self.state()
-        distance = float(np.linalg.norm(np.asarray(target[:3], float) - pose[:3]))
-        return self.move_to(target, max(self.envelope.min_move_duration_s,
-                                        1.25 * distance / self.envelope.max_tcp_speed_m_s))
+        if float(np.linalg.norm(pose[:3] - target[:3])) > 2e-3 or \
+                rotation_angle(pose[3:], target[3:]) > 0.01:
+            raise MotionFault('the move ended %.1f mm and %.2f rad short of its target '
+                              '(stopped by the controller?)' % (
+                                  1e3 * np.linalg.norm(pose[:3] - target[:3]),
+                                  rotation_angle(pose[3:], target[3:])), motion)
 
-    def _check_force(self, wrench) -> None:
+    def travel(self, target) -> Motion:
+        """Move to ``target`` at 80% of the envelope's speeds (reset legs); see move_to."""
+        with self.lock:
+            pose, _ = self.state()
+        env = self.envelope
+        distance = float(np.linalg.norm(np.asarray(target[:3], float) - pose[:3]))
+        angle = rotation_angle(pose[3:], np.asarray(target[3:], float))
+        return self.move_to(target, max(env.min_move_duration_s,
+                                        1.25 * distance / env.max_tcp_speed_m_s,
+                                        1.25 * angle / env.max_tcp_turn_rad_s))
+
+    def _check_force(self, wrench, motion: Motion) -> None:
         why = self.envelope.check_force(wrench)
         if why:
-            self.stop()
-            raise RobotFault(why + '; the arm was stopped')
+            self._stop_motion()
+            raise MotionFault(why + '; the arm was stopped', motion)
+
+    def _stop_motion(self) -> None:
+        try:
+            self.control.stopL(self.stop_deceleration)
+        except RuntimeError:
+            pass
+
+    def halt(self) -> None:
+        """Stop the motion only (``stopL``): the control script goes on."""
+        with self.lock:
+            self._stop_motion()
+
+    def wait(self, seconds: float) -> None:
+        """Idle for ``seconds``, kicking the watchdog every loop period meanwhile."""
+        end = self.clock.now() + seconds
+        while self.clock.now() < end:
+            with self.lock:
+                self._call(self.control.kickWatchdog, 'kickWatchdog')
+            self.clock.sleep(min(self.period_s, end - self.clock.now()))
+
+    # -- recovery ------------------------------------------------------------------------
+    def clear_fault(self) -> str:
+        """
+        Bring the arm back after the operator cleared a stop; return what was done.
+
+        Reconnects a lost link, re-uploads the control script, re-arms the watchdog and
+        checks that the arm takes commands. RobotFault names what still stops it (a stop
+        still active, the arm powered off, the script not starting).
+        """
+        done = []
+        with self.lock:
+            for name, interface in (('control', self.control), ('receive', self.receive)):
+                if not self._query(interface.isConnected, 'isConnected'):
+                    self._query(interface.reconnect, 'reconnect')
+                    done.append('reconnected %s' % name)
+            self.check_stops()
+            if self._query(self.receive.getRobotMode, 'getRobotMode') != 7:
+                raise RobotFault('the arm is not running (robot mode %d): power it on and '
+                                 'release the brakes on the pendant'
+                                 % self._query(self.receive.getRobotMode, 'getRobotMode'))
+            if not self._query(self.control.isProgramRunning, 'isProgramRunning'):
+                self._query(self.control.reuploadScript, 'reuploadScript')
+                done.append('re-uploaded the control script')
+                t0 = self.clock.now()
+                while not self._query(self.control.isProgramRunning, 'isProgramRunning'):
+                    if self.clock.now() - t0 > 5.0:
+                        raise RobotFault('the control script did not start within 5 s '
+                                         '(is the robot in remote control?)')
+                    self.clock.sleep(0.01)
+            self._call(self.control.setWatchdog, 'setWatchdog', self.watchdog_hz)
+            done.append('re-armed the watchdog at %g Hz' % self.watchdog_hz)
+            self.check_ready()
+            self.state()
+        return '; '.join(done)
 
     def stop(self) -> None:
-        """Stop servoing and the control script, each tried even if the other fails."""
-        for name in ('servoStop', 'stopScript'):
+        """Stop the motion and the control script, each tried even if the other fails."""
+        for name, args in (('stopL', (self.stop_deceleration,)), ('stopScript', ())):
             try:
-                getattr(self.control, name)()
+                getattr(self.control, name)(*args)
             except Exception:  # noqa: B902 - stopping must go on whatever the first did
                 pass
+
+    def close(self) -> None:
+        """Stop the keep-alive thread, then the arm (``stop``)."""
+        self._closing.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self.stop()
+
+
+def fault_motion(exc: BaseException) -> Optional[Motion]:
+    """Return the samples a MotionFault carries, else None."""
+    return getattr(exc, 'motion', None)

@@ -15,24 +15,34 @@ theta_target (with the sim's success bonus); success at 30 deg; T = 6.
   (its rotation about the hinge since shut) and one on the lever, behind the handle
   (its rotation about the handle's axis, after taking out the door's).
 - Reset moves the tool back to the ready pose in a straight line within the envelope's
-  speed (the door closer shuts the door behind it), then refuses to start unless the
-  door and the handle are back within ``shut_tolerance_rad``.
-- Lost markers for more than 3 frames, a stop, or a refused command fail the step and
-  end the episode, not counted; nothing is unlocked automatically. The real tool has no
-  contact sensing: the step's loads are empty.
+  speed (the door closer shuts the door behind it), then refuses to start
+  (``start_refused``) unless the door and the handle are back within
+  ``shut_tolerance_rad``.
+- Reward, success and truncation are the sim's (:class:`~lifespan_sim.tasks.DoorOpeningTask`),
+  and so are the step sizes and the control period (the task config).
+- Each step is one monitored moveL (:class:`~lifespan_sim.hardware.arm.UrArm`): a rotation
+  is timed at an angular speed, and the orientation envelope (tilt and turn from the
+  ready pose) bounds where a sequence of steps can turn the tool.
+- Lost markers for more than 3 frames, a stop, or a refused command fail the step
+  (``robot_fault``) and end the episode, not counted; nothing is unlocked automatically.
+  After the operator cleared the cause, :meth:`HardwareDoorService.clear_fault` brings the
+  arm back. The real tool has no contact sensing: the step's loads are empty.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import json
 import math
 import pathlib
 from typing import Optional, Tuple
 
 import cv2
+from lifespan_sim.door_opening import DoorOpeningConfig, ready_position
 from lifespan_sim.hardware.arm import RobotFault
 from lifespan_sim.hardware.envelope import EnvelopeError
 from lifespan_sim.hardware.perception import Intrinsics, marker_pose, Tracking
+from lifespan_sim.hardware.service import fault_reply, ResetReply
 from lifespan_sim.sim_service import step_problem, StepReply
+from lifespan_sim.tasks import DoorOpeningTask
 from lifespan_tools.atomic import atomic_write
 from lifespan_tools.history import LoadHistory
 import numpy as np
@@ -49,7 +59,6 @@ def rotation_of(pose) -> np.ndarray:
 
 def sim_ready_yz(tool: str) -> Tuple[float, float]:
     """Return the sim's ready (y, z) of the tool's origin for ``tool`` (geometry only)."""
-    from lifespan_sim.door_opening import DoorOpeningConfig, ready_position
     origin = ready_position(DoorOpeningConfig(tool=tool))
     return float(origin[1]), float(origin[2])
 
@@ -163,25 +172,20 @@ class DoorCalibration:
 
 @dataclass(frozen=True)
 class HardwareDoorConfig:
-    """Door-Opening on the real robot (SI units; the sim's defaults)."""
+    """
+    What is the hardware's in Door-Opening (SI units); the task is the sim's.
 
-    tool: str = 'tool1'
-    control_period_s: float = 0.5
-    max_episode_steps: int = 6
-    max_step_m: float = 0.06
-    max_rot_rad: float = 0.3
-    target_angle_rad: float = math.radians(30.0)
-    success_bonus: bool = True
+    :param task: the sim's task config (tool, step sizes, control period, target, T).
+    :param shut_tolerance_rad: how far from shut the door and the handle may be at reset.
+    """
+
+    task: DoorOpeningConfig = field(default_factory=DoorOpeningConfig)
     shut_tolerance_rad: float = math.radians(2.0)
     max_lost_frames: int = 3
 
     def __post_init__(self):
-        if not (0 < self.control_period_s <= 5 and self.max_episode_steps >= 1
-                and 0 < self.max_step_m <= 0.1 and 0 < self.max_rot_rad <= 0.5
-                and 0 < self.target_angle_rad < 1.5):
-            raise ValueError('control_period_s in (0, 5], max_episode_steps >= 1, '
-                             'max_step_m in (0, 0.1], max_rot_rad in (0, 0.5], '
-                             'target_angle_rad in (0, 1.5)')
+        if not (0 < self.shut_tolerance_rad < 0.2 and self.max_lost_frames >= 0):
+            raise ValueError('shut_tolerance_rad in (0, 0.2) rad, max_lost_frames >= 0')
 
 
 class HardwareDoorService:
@@ -197,15 +201,17 @@ class HardwareDoorService:
                  config: HardwareDoorConfig = HardwareDoorConfig()):
         self.arm, self.camera, self.calibration, self.config = arm, camera, calibration, \
             config
-        self.sim_yz = np.asarray(sim_ready_yz(config.tool))
+        self.task = DoorOpeningTask(config.task)
+        self.sim_yz = np.asarray(sim_ready_yz(config.task.tool))
         self.tracking = Tracking(config.max_lost_frames)
         self._ready, self._steps = False, 0
         self.last_angles = (math.nan, math.nan)
+        self.arm.envelope = self.arm.envelope.around(calibration.ready_pose[3:])
 
     @property
     def action_size(self) -> int:
         """Length of a valid action."""
-        return 3
+        return self.task.action_size
 
     def _angles(self) -> Tuple[float, float]:
         """Return (handle, door); RobotFault (arm stopped) if the markers are lost."""
@@ -216,7 +222,7 @@ class HardwareDoorService:
             if found is not None:
                 self.last_angles = found
                 return found
-        self.arm.stop()
+        self.arm.halt()
         raise RobotFault('door markers lost for more than %d frames: the arm was stopped'
                          % self.config.max_lost_frames)
 
@@ -229,24 +235,22 @@ class HardwareDoorService:
         handle, door = self._angles()
         return np.array([angle, y, z, handle, door], dtype=np.float32), wrench
 
-    def reset(self, seed: int = -1):
-        """Back to the ready pose, door shut: ``(success, message, observation)``."""
+    def reset(self, seed: int = -1) -> ResetReply:
+        """Back to the ready pose, door shut (seed unused)."""
         self._ready, self._steps = False, 0
-        cfg = self.config
         try:
-            self.arm.check_stops()
+            self.arm.check_ready()
             self.arm.travel([float(v) for v in self.calibration.ready_pose])
             obs, _ = self._obs()
         except (RobotFault, EnvelopeError) as exc:
-            return False, 'reset failed: %s' % exc, []
-        handle, door = float(obs[3]), float(obs[4])
-        if abs(door) > cfg.shut_tolerance_rad or abs(handle) > cfg.shut_tolerance_rad:
-            return False, ('reset refused: the door (%.1f deg) or the handle (%.1f deg) is '
-                           'not back within %.1f deg; shut it and call reset again' % (
-                               math.degrees(door), math.degrees(handle),
-                               math.degrees(cfg.shut_tolerance_rad))), []
+            return ResetReply(False, 'reset failed: %s' % exc,
+                              robot_fault=isinstance(exc, RobotFault))
+        problem = self.task.start_problem(obs, self.config.shut_tolerance_rad)
+        if problem:
+            return ResetReply(False, 'reset refused: %s and call reset again' % problem,
+                              start_refused=True)
         self._ready = True
-        return True, '', [float(v) for v in obs]
+        return ResetReply(True, '', tuple(float(v) for v in obs))
 
     def step(self, action) -> StepReply:
         """Turn and move by one action for one control period; a fault: success=False."""
@@ -254,39 +258,44 @@ class HardwareDoorService:
         problem = step_problem(self._ready, a, self.action_size)
         if problem:
             return StepReply(False, problem)
-        cfg = self.config
+        task = self.config.task
         a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
         try:
             pose, _ = self.arm.state()
-            turn = cv2.Rodrigues(np.array([a[0] * cfg.max_rot_rad, 0.0, 0.0]))[0]
+            turn = cv2.Rodrigues(np.array([a[0] * task.max_rot_rad, 0.0, 0.0]))[0]
             rotation = _rvec(turn @ rotation_of(pose))
-            target = [float(pose[0]), float(pose[1] + a[1] * cfg.max_step_m),
-                      float(pose[2] + a[2] * cfg.max_step_m)] + [float(v) for v in rotation]
-            self.arm.move_to(target, cfg.control_period_s)
+            target = [float(pose[0]), float(pose[1] + a[1] * task.max_step_m),
+                      float(pose[2] + a[2] * task.max_step_m)] + [float(v) for v in rotation]
+            motion = self.arm.move_to(target, task.control_period_s)
             obs, wrench = self._obs()
         except (RobotFault, EnvelopeError) as exc:
             self._ready = False
-            return StepReply(False, 'step failed, the episode ended (not counted): %s' % exc)
+            return fault_reply(exc)
         self._steps += 1
-        door = float(obs[4])
-        success = door >= cfg.target_angle_rad
-        truncated = (not success) and self._steps >= cfg.max_episode_steps
-        reward = door / cfg.target_angle_rad
-        if success and cfg.success_bonus:
-            reward *= 1 + cfg.max_episode_steps - self._steps
-        if success or truncated:
+        out = self.task.outcome(obs, self._steps)
+        if out.success or out.truncated:
             self._ready = False
-        return StepReply(True, '', [float(v) for v in obs], float(reward), bool(success),
-                         bool(truncated), bool(success), LoadHistory.empty(),
-                         [float(v) for v in wrench])
+        return StepReply(True, '', [float(v) for v in obs], out.reward, out.success,
+                         out.truncated, out.success, LoadHistory.empty(),
+                         [float(v) for v in wrench], peak_force_n=motion.peak_force_n)
+
+    def clear_fault(self) -> Tuple[bool, str]:
+        """After the operator cleared a stop: bring the arm back; ``(ok, what/why)``."""
+        self._ready = False
+        try:
+            done = self.arm.clear_fault()
+        except RobotFault as exc:
+            return False, 'the fault is not cleared: %s' % exc
+        self.tracking = Tracking(self.config.max_lost_frames)
+        return True, 'the arm is ready (%s); call reset' % done
 
     def joint_positions(self) -> np.ndarray:
         """Return the arm's joint angles (rad)."""
         return self.arm.joints()
 
     def close(self) -> None:
-        """Stop the arm (servoStop, stopScript)."""
-        self.arm.stop()
+        """Stop the keep-alive and the arm (stopL, stopScript)."""
+        self.arm.close()
 
 
 def dry_run_door(tool: str = 'tool1'):

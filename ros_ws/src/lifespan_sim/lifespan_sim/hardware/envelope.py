@@ -4,12 +4,17 @@ The safety envelope: every Cartesian command is checked before it is sent.
 It is stricter than, and never a replacement for, the robot's own safety configuration
 (the UR controller's safety limits, set on the teach pendant and protected by its safety
 password). It rejects a command whose target is not finite, lies outside a workspace box,
-or asks for a TCP speed above ``max_tcp_speed_m_s`` (default 0.25 m/s), or a rotation
-above ``max_rotation_rad`` per command; a measured TCP force above ``max_tcp_force_n``
-stops the arm. The limits come from a YAML file (``config/safety_envelope.yaml``).
+or asks for a TCP speed above ``max_tcp_speed_m_s`` (default 0.25 m/s), a rotation above
+``max_rotation_rad`` per command or a turning rate above ``max_tcp_turn_rad_s``, or whose
+orientation leaves the orientation envelope: tilted by more than ``max_tilt_rad`` or
+turned about the tool axis by more than ``max_yaw_rad`` from the reference orientation
+(the task's ready pose, :meth:`SafetyEnvelope.around`; the per-command limit alone let
+seven 0.45 rad steps in one direction turn the flange upwards). A measured TCP force above
+``max_tcp_force_n`` stops the arm. The limits come from a YAML file
+(``config/safety_envelope.yaml``).
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 import math
 import pathlib
 from typing import Optional, Sequence, Tuple
@@ -33,6 +38,11 @@ class SafetyEnvelope:
     :param max_rotation_rad: largest rotation of the TCP in one command.
     :param max_tcp_force_n: a measured TCP force above this stops the arm.
     :param min_move_duration_s: shortest duration a move may be given.
+    :param max_tcp_turn_rad_s: largest mean turning rate of one move (rotation / duration).
+    :param max_tilt_rad: largest angle between the tool axis (TCP z) and the reference's.
+    :param max_yaw_rad: largest turn about the tool axis from the reference.
+    :param reference_rotvec: the reference orientation (rotation vector, base frame);
+        None: no orientation envelope until :meth:`around` sets one.
     """
 
     workspace_low_m: Tuple[float, float, float] = (0.10, -0.40, 0.02)
@@ -41,6 +51,10 @@ class SafetyEnvelope:
     max_rotation_rad: float = 0.5
     max_tcp_force_n: float = 80.0
     min_move_duration_s: float = 0.05
+    max_tcp_turn_rad_s: float = 1.5
+    max_tilt_rad: float = 0.35
+    max_yaw_rad: float = 1.0
+    reference_rotvec: Optional[Tuple[float, float, float]] = None
 
     def __post_init__(self):
         lo, hi = np.asarray(self.workspace_low_m, float), np.asarray(self.workspace_high_m, float)
@@ -49,12 +63,25 @@ class SafetyEnvelope:
             raise ValueError('workspace_low_m and workspace_high_m must be finite 3-vectors '
                              'with low < high, got %s and %s' % (lo.tolist(), hi.tolist()))
         for name in ('max_tcp_speed_m_s', 'max_rotation_rad', 'max_tcp_force_n',
-                     'min_move_duration_s'):
+                     'min_move_duration_s', 'max_tcp_turn_rad_s', 'max_tilt_rad',
+                     'max_yaw_rad'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError('%s must be a finite number > 0, got %r' % (name, v))
         if self.max_tcp_speed_m_s > 1.0:
             raise ValueError('max_tcp_speed_m_s above 1 m/s is not a safety envelope')
+        if self.max_tilt_rad > math.pi / 2 or self.max_yaw_rad > math.pi:
+            raise ValueError('max_tilt_rad above pi/2 or max_yaw_rad above pi is not a '
+                             'safety envelope')
+        if self.reference_rotvec is not None:
+            ref = np.asarray(self.reference_rotvec, dtype=float)
+            if ref.shape != (3,) or not np.all(np.isfinite(ref)):
+                raise ValueError('reference_rotvec must be 3 finite numbers, got %r'
+                                 % (self.reference_rotvec,))
+
+    def around(self, rotvec: Sequence[float]) -> 'SafetyEnvelope':
+        """Return this envelope with its orientation envelope around ``rotvec``."""
+        return replace(self, reference_rotvec=tuple(float(v) for v in rotvec))
 
     @classmethod
     def from_yaml(cls, path) -> 'SafetyEnvelope':
@@ -67,8 +94,8 @@ class SafetyEnvelope:
         if unknown:
             raise ValueError('%s: unknown safety envelope keys %s (known: %s)'
                              % (path, unknown, sorted(known)))
-        kw = {k: tuple(float(x) for x in v) if isinstance(v, list) else float(v)
-              for k, v in data.items()}
+        kw = {k: tuple(float(x) for x in v) if isinstance(v, list) else
+              (None if v is None else float(v)) for k, v in data.items()}
         return cls(**kw)
 
     def check_move(self, current: Sequence[float], target: Sequence[float],
@@ -99,6 +126,22 @@ class SafetyEnvelope:
         if turn > self.max_rotation_rad:
             raise EnvelopeError('rotation of %.3f rad exceeds max_rotation_rad %.3f'
                                 % (turn, self.max_rotation_rad))
+        if turn / d > self.max_tcp_turn_rad_s:
+            raise EnvelopeError('turn at %.3f rad/s exceeds max_tcp_turn_rad_s %.3f'
+                                % (turn / d, self.max_tcp_turn_rad_s))
+        self.check_orientation(t[3:])
+
+    def check_orientation(self, rotvec: Sequence[float]) -> None:
+        """Raise EnvelopeError if ``rotvec`` lies outside the orientation envelope."""
+        if self.reference_rotvec is None:
+            return
+        tilt, yaw = tilt_and_yaw(self.reference_rotvec, rotvec)
+        if tilt > self.max_tilt_rad:
+            raise EnvelopeError('the tool axis would tilt %.3f rad from the ready pose '
+                                '(max_tilt_rad %.3f)' % (tilt, self.max_tilt_rad))
+        if abs(yaw) > self.max_yaw_rad:
+            raise EnvelopeError('the tool would turn %.3f rad about its axis from the ready '
+                                'pose (max_yaw_rad %.3f)' % (yaw, self.max_yaw_rad))
 
     def check_force(self, wrench: Sequence[float]) -> Optional[str]:
         """Return why the arm must stop for this TCP wrench reading, or None."""
@@ -126,3 +169,27 @@ def rotation_angle(rv_a: Sequence[float], rv_b: Sequence[float]) -> float:
     qa, qb = _quaternion(rv_a), _quaternion(rv_b)
     dot = abs(sum(a * b for a, b in zip(qa, qb)))
     return 2.0 * math.acos(min(1.0, dot))
+
+
+def _quaternion_product(a, b) -> Tuple[float, float, float, float]:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+def tilt_and_yaw(reference: Sequence[float], rotvec: Sequence[float]) -> Tuple[float, float]:
+    """
+    Return (tilt, yaw) of ``rotvec`` from ``reference`` (rotation vectors, base frame), rad.
+
+    The relative rotation in the reference's tool frame is split into a swing (which
+    moves the tool axis, z: its angle is the tilt) and a twist about z (the yaw, signed).
+    """
+    w, x, y, z = _quaternion(reference)
+    rel = _quaternion_product((w, -x, -y, -z), _quaternion(rotvec))
+    rw, rx, ry, rz = rel
+    # The swing's scalar part is hypot(rw, rz), so its angle is 2 asin(hypot(rx, ry)).
+    tilt = 2.0 * math.asin(min(1.0, math.hypot(rx, ry)))
+    yaw = 2.0 * math.atan2(rz, rw)
+    yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
+    return abs(tilt), yaw

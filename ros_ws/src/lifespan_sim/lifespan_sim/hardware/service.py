@@ -2,60 +2,98 @@
 The ROS-free reset/step core of ``hardware_node``: Object-Moving on a real UR5e.
 
 It mirrors :class:`~lifespan_sim.sim_service.SimService` (the same ``reset(seed)`` and
-``step(action) -> StepReply``), with the sim's observation, reward and termination
-(:class:`~lifespan_sim.object_moving.ObjectMovingEnv`): observation (ee - object,
-object - goal) in the table plane, reward -(d_x + d_y + alpha d_ee), success within the
-goal radius, T = 20.
+``step(action) -> StepReply``) and takes the task's rules from the one
+:class:`~lifespan_sim.tasks.ObjectMovingTask` the pybullet env uses: observation
+(ee - object, object - goal) in the table plane, reward -(d_x + d_y + alpha d_ee),
+success within the goal radius, T = 20, the start region, the step size and the
+workspace all come from the sim's :class:`~lifespan_sim.object_moving.ObjectMovingConfig`.
+The hardware config holds only what is hardware's (heights, orientation, tracking).
 
 - The TCP moves in the table plane at the tool's height, by ``action * max_step_m`` per
-  control period, clipped to the task's workspace, through :class:`UrArm` (the safety
-  envelope checks every move).
+  control period, clipped to the task's workspace, through :class:`UrArm`: the safety
+  envelope checks every move, and the monitoring loop samples the wrench while it moves
+  (the step's ``peak_force_n`` is the peak of those samples).
 - The object is the red dot seen by the camera and mapped to the table by the calibrated
-  homography. More than 3 frames in a row without it stops the arm and fails the step.
-- Reset moves the tool up to ``clearance_z_m``, over to the start, and down, each leg
-  within the envelope's speed. The seed is not used: the real world is not randomised.
-- A stop, a refused command or a lost tracking fails the step and ends the episode: the
-  execution is not counted, and nothing is unlocked (the operator resolves it, then calls
-  reset).
+  homography (for the plane at the dot's height). More than 3 frames in a row without it
+  stops the arm and fails the step.
+- Reset first looks for the object: unless it stands in the task's start region (the
+  sim's, grown by ``start_tolerance_m``) the reset is refused with "put the object back"
+  (``start_refused``) and the arm does not move. Then the tool goes up to
+  ``clearance_z_m``, over to the start and down, each leg within the envelope's speed.
+  The seed is not used: the real world is not randomised.
+- A stop, a refused command, a lost link or a lost tracking fails the step
+  (``robot_fault``) and ends the episode: the execution is not counted, and nothing is
+  unlocked. The operator clears the cause, then :meth:`clear_fault` (the node's
+  ``~/clear_fault``) brings the arm back without a restart.
 - The hardware has no contact sensing on the tool: a step's ``loads`` are empty and its
-  wrench is the TCP force (``getActualTCPForce``).
+  wrench is the TCP force (``getActualTCPForce``) at the end of the move.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from typing import Tuple
 
-from lifespan_sim.hardware.arm import RobotFault
+from lifespan_sim.hardware.arm import fault_motion, RobotFault
 from lifespan_sim.hardware.envelope import EnvelopeError
 from lifespan_sim.hardware.perception import red_dot, Tracking
+from lifespan_sim.object_moving import ObjectMovingConfig
 from lifespan_sim.sim_service import step_problem, StepReply
+from lifespan_sim.tasks import ObjectMovingTask
 from lifespan_tools.history import LoadHistory
 import numpy as np
 
 
 @dataclass(frozen=True)
-class HardwareObjectMovingConfig:
-    """Object-Moving on the real robot (base frame, SI units; sim defaults)."""
+class ResetReply:
+    """Plain-value reply of ``reset``."""
 
-    control_period_s: float = 0.25
-    max_episode_steps: int = 20
-    max_step_m: float = 0.03
-    alpha_dis: float = 0.5
-    goal_xy_m: Tuple[float, float] = (0.64, 0.02)
-    goal_radius_m: float = 0.05
-    start_xy_m: Tuple[float, float] = (0.16, 0.0)
-    workspace_low_m: Tuple[float, float] = (0.10, -0.35)
-    workspace_high_m: Tuple[float, float] = (0.75, 0.35)
+    success: bool
+    message: str = ''
+    observation: Tuple[float, ...] = ()
+    robot_fault: bool = False
+    start_refused: bool = False
+
+    def __iter__(self):
+        """Unpack as ``(success, message, observation)`` like SimService.reset."""
+        return iter((self.success, self.message, list(self.observation)))
+
+    def __getitem__(self, index):
+        """Index as the ``(success, message, observation)`` tuple."""
+        return tuple(self)[index]
+
+
+@dataclass(frozen=True)
+class HardwareObjectMovingConfig:
+    """
+    What is the hardware's in Object-Moving (base frame, SI units); the task is the sim's.
+
+    :param task: the sim's task config (goal, start region, step, T, workspace).
+    :param tool_z_m: the TCP height while pushing (the object's mid-height).
+    :param clearance_z_m: the height of the reset's travel over the scene.
+    :param tool_rotvec: the TCP orientation (flange down).
+    :param start_tolerance_m: how far outside the sim's start region the object may stand.
+    """
+
+    task: ObjectMovingConfig = field(default_factory=ObjectMovingConfig)
     tool_z_m: float = 0.03
     clearance_z_m: float = 0.15
     tool_rotvec: Tuple[float, float, float] = (math.pi, 0.0, 0.0)
     max_lost_frames: int = 3
+    start_tolerance_m: float = 0.02
 
     def __post_init__(self):
-        if not (0 < self.control_period_s <= 5 and self.max_episode_steps >= 1
-                and 0 < self.max_step_m <= 0.1 and self.clearance_z_m > self.tool_z_m):
-            raise ValueError('control_period_s in (0, 5], max_episode_steps >= 1, '
-                             'max_step_m in (0, 0.1], clearance_z_m > tool_z_m')
+        if not (self.clearance_z_m > self.tool_z_m and self.max_lost_frames >= 0
+                and 0.0 <= self.start_tolerance_m <= 0.1):
+            raise ValueError('clearance_z_m > tool_z_m, max_lost_frames >= 0, '
+                             'start_tolerance_m in [0, 0.1] m')
+
+
+def fault_reply(exc: BaseException) -> StepReply:
+    """Return the StepReply of a step cut by a fault (with the peak seen until then)."""
+    motion = fault_motion(exc)
+    peak = motion.peak_force_n if motion is not None else 0.0
+    return StepReply(False, 'step failed, the episode ended (not counted): %s' % exc,
+                     robot_fault=isinstance(exc, RobotFault), peak_force_n=peak)
 
 
 class HardwareService:
@@ -70,14 +108,16 @@ class HardwareService:
     def __init__(self, arm, camera, plane, config: HardwareObjectMovingConfig =
                  HardwareObjectMovingConfig()):
         self.arm, self.camera, self.plane, self.config = arm, camera, plane, config
-        self.goal = np.asarray(config.goal_xy_m, dtype=float)
+        self.task = ObjectMovingTask(config.task)
+        self.goal = np.asarray(config.task.goal_xy_m, dtype=float)
         self._ready, self._steps = False, 0
         self.tracking = Tracking(config.max_lost_frames)
+        self.arm.envelope = self.arm.envelope.around(config.tool_rotvec)
 
     @property
     def action_size(self) -> int:
         """Length of a valid action."""
-        return 2
+        return self.task.action_size
 
     def _pose(self, xy, z) -> list:
         return [float(xy[0]), float(xy[1]), float(z)] + [float(v) for v in self.config.tool_rotvec]
@@ -90,7 +130,7 @@ class HardwareService:
             self.tracking.update(found)
             if found is not None:
                 return np.asarray(self.plane.to_table(*found))
-        self.arm.stop()
+        self.arm.halt()
         raise RobotFault('object tracking lost for more than %d frames: the arm was stopped'
                          % self.config.max_lost_frames)
 
@@ -99,21 +139,27 @@ class HardwareService:
         obj = self._object()
         return np.concatenate([pose[:2] - obj, obj - self.goal]).astype(np.float32), wrench
 
-    def reset(self, seed: int = -1):
-        """Move to the start pose: ``(success, message, observation)`` (seed unused)."""
+    def reset(self, seed: int = -1) -> ResetReply:
+        """Move to the start pose once the object is back (seed unused)."""
         cfg = self.config
         self._ready, self._steps = False, 0
         try:
-            self.arm.check_stops()
+            self.arm.check_ready()
+            obs, _ = self._obs()
+            problem = self.task.start_problem(obs, cfg.start_tolerance_m)
+            if problem:
+                return ResetReply(False, 'reset refused: ' + problem, start_refused=True)
             pose, _ = self.arm.state()
+            start = cfg.task.ee_start_xy_m
             self.arm.travel(self._pose(pose[:2], cfg.clearance_z_m))
-            self.arm.travel(self._pose(cfg.start_xy_m, cfg.clearance_z_m))
-            self.arm.travel(self._pose(cfg.start_xy_m, cfg.tool_z_m))
+            self.arm.travel(self._pose(start, cfg.clearance_z_m))
+            self.arm.travel(self._pose(start, cfg.tool_z_m))
             obs, _ = self._obs()
         except (RobotFault, EnvelopeError) as exc:
-            return False, 'reset failed: %s' % exc, []
+            return ResetReply(False, 'reset failed: %s' % exc,
+                              robot_fault=isinstance(exc, RobotFault))
         self._ready = True
-        return True, '', [float(v) for v in obs]
+        return ResetReply(True, '', tuple(float(v) for v in obs))
 
     def step(self, action) -> StepReply:
         """Move by one action for one control period; misuse or a fault: success=False."""
@@ -121,30 +167,39 @@ class HardwareService:
         problem = step_problem(self._ready, a, self.action_size)
         if problem:
             return StepReply(False, problem)
-        cfg = self.config
+        task = self.config.task
         try:
             pose, _ = self.arm.state()
-            xy = np.clip(pose[:2] + np.clip(a, -1.0, 1.0) * cfg.max_step_m,
-                         cfg.workspace_low_m, cfg.workspace_high_m)
-            self.arm.move_to(self._pose(xy, cfg.tool_z_m), cfg.control_period_s)
+            xy = np.clip(pose[:2] + np.clip(a, -1.0, 1.0) * task.max_step_m,
+                         task.workspace_low_m, task.workspace_high_m)
+            motion = self.arm.move_to(self._pose(xy, self.config.tool_z_m),
+                                      task.control_period_s)
             obs, wrench = self._obs()
         except (RobotFault, EnvelopeError) as exc:
             self._ready = False
-            return StepReply(False, 'step failed, the episode ended (not counted): %s' % exc)
+            return fault_reply(exc)
         self._steps += 1
-        d_goal = np.abs(obs[2:])
-        reward = -float(d_goal[0] + d_goal[1] + cfg.alpha_dis * np.linalg.norm(obs[:2]))
-        success = bool(np.linalg.norm(obs[2:]) <= cfg.goal_radius_m)
-        truncated = (not success) and self._steps >= cfg.max_episode_steps
-        if success or truncated:
+        out = self.task.outcome(obs, self._steps)
+        if out.success or out.truncated:
             self._ready = False
-        return StepReply(True, '', [float(v) for v in obs], reward, success, bool(truncated),
-                         success, LoadHistory.empty(), [float(v) for v in wrench])
+        return StepReply(True, '', [float(v) for v in obs], out.reward, out.success,
+                         out.truncated, out.success, LoadHistory.empty(),
+                         [float(v) for v in wrench], peak_force_n=motion.peak_force_n)
+
+    def clear_fault(self) -> Tuple[bool, str]:
+        """After the operator cleared a stop: bring the arm back; ``(ok, what/why)``."""
+        self._ready = False
+        try:
+            done = self.arm.clear_fault()
+        except RobotFault as exc:
+            return False, 'the fault is not cleared: %s' % exc
+        self.tracking = Tracking(self.config.max_lost_frames)
+        return True, 'the arm is ready (%s); call reset' % done
 
     def joint_positions(self) -> np.ndarray:
         """Return the arm's joint angles (rad)."""
         return self.arm.joints()
 
     def close(self) -> None:
-        """Stop the arm (servoStop, stopScript)."""
-        self.arm.stop()
+        """Stop the keep-alive and the arm (stopL, stopScript)."""
+        self.arm.close()

@@ -68,21 +68,8 @@ def render_markers(markers, camera_matrix: np.ndarray, image_size=(1280, 960),
 
 
 def _attach_after_move(fake_ur, after) -> None:
-    """Call ``after(pose)`` after every successful moveL of ``fake_ur`` (a FakeUr)."""
-    original = fake_ur.control
-
-    def control():
-        c = original()
-        move = c.moveL
-
-        def move_then(pose, *args):
-            ok = move(pose, *args)
-            if ok:
-                after(pose)
-            return ok
-        c.moveL = move_then
-        return c
-    fake_ur.control = control
+    """Call ``after(pose)`` at every controller cycle of ``fake_ur`` (a FakeUr) that moved."""
+    fake_ur.observers.append(after)
 
 
 def _source(render):
@@ -145,7 +132,7 @@ class SyntheticTable:
             self.object_xy = np.array([face_x, self.object_xy[1]])
 
     def attach(self, fake_ur) -> None:
-        """Push the object after every moveL of ``fake_ur`` (a FakeUr)."""
+        """Push the object as ``fake_ur`` (a FakeUr) moves."""
         _attach_after_move(fake_ur, lambda pose: self.push(pose[:2]))
 
     def source(self):
@@ -218,7 +205,7 @@ class SyntheticDoor:
         return render_markers(self.poses(), self.K, (640, 480), side_px=240, quiet_px=48)
 
     def attach(self, fake_ur) -> None:
-        """Move the handle and the door after every moveL of ``fake_ur``."""
+        """Move the handle and the door as ``fake_ur`` moves."""
         _attach_after_move(fake_ur, self.move)
 
     def source(self):

@@ -1,0 +1,172 @@
+"""
+The tasks' rules, once, for the pybullet envs and the real robot.
+
+A :class:`Task` holds what makes a task the task, whatever moves the tool: the sizes of
+its action and observation, the reward, success and truncation of a step, the start region
+a reset must reach, and the task measure reported per episode. The pybullet envs
+(:mod:`lifespan_sim.object_moving`, :mod:`lifespan_sim.door_opening`) and the hardware
+services (:mod:`lifespan_sim.hardware.service`, :mod:`lifespan_sim.hardware.door`) both
+call it, so a policy sees the same numbers from both (panda-gym's split of
+``RobotTaskEnv(robot, task)`` is the model). :data:`TASKS` is the one registry: a task is
+one module (its config, env and :class:`Task`) and one line here.
+"""
+
+from dataclasses import dataclass
+from typing import Callable, Dict, Tuple
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One step's result under a task's rules."""
+
+    reward: float
+    success: bool
+    truncated: bool
+
+
+class Task:
+    """The rules of one task over its config (a :class:`lifespan_sim.base.TaskConfig`)."""
+
+    name = ''
+    action_size = 0
+    observation_size = 0
+    #: (name, unit) of the per-episode task measure.
+    measure_name = ''
+
+    def __init__(self, config):
+        self.config = config
+
+    def outcome(self, obs: np.ndarray, steps: int) -> Outcome:
+        """Return reward, success and truncation of the step that ended at ``obs``."""
+        raise NotImplementedError
+
+    def measure(self, obs) -> float:
+        """Return the task measure of an observation."""
+        raise NotImplementedError
+
+    def start_problem(self, obs) -> str:
+        """Return why ``obs`` is not a valid start of an execution, or ''."""
+        return ''
+
+
+class ObjectMovingTask(Task):
+    """
+    Object-Moving: obs = (ee - object, object - goal) in the table plane, m.
+
+    Reward -(d_x + d_y + alpha_dis d_ee) (paper eq. PD_TASK_reward); success with the
+    object's centre within ``goal_radius_m``; truncated at T steps.
+    """
+
+    name = 'object_moving'
+    action_size, observation_size = 2, 4
+    measure_name = 'goal_distance_m'
+
+    def outcome(self, obs, steps: int) -> Outcome:
+        cfg = self.config
+        d_goal = np.abs(obs[2:])
+        d_ee = float(np.linalg.norm(obs[:2]))
+        reward = -float(d_goal[0] + d_goal[1] + cfg.alpha_dis * d_ee)
+        success = bool(np.linalg.norm(obs[2:]) <= cfg.goal_radius_m)
+        truncated = (not success) and steps >= cfg.max_episode_steps
+        return Outcome(reward, success, bool(truncated))
+
+    def measure(self, obs) -> float:
+        return float(np.linalg.norm(np.asarray(obs, dtype=float)[2:4]))
+
+    def object_xy(self, obs) -> np.ndarray:
+        """Return the object's (x, y) from an observation."""
+        return np.asarray(obs[2:4], dtype=float) + np.asarray(self.config.goal_xy_m, float)
+
+    def start_problem(self, obs, tolerance_m: float = 0.02) -> str:
+        """The object must stand in the start region (grown by ``tolerance_m``)."""
+        cfg = self.config
+        xy = self.object_xy(obs)
+        low = np.asarray(cfg.object_start_low_m, float) - tolerance_m
+        high = np.asarray(cfg.object_start_high_m, float) + tolerance_m
+        if np.all(xy >= low) and np.all(xy <= high):
+            return ''
+        return ('put the object back: it is at (%.3f, %.3f) m, the start region is '
+                'x %.2f..%.2f, y %.2f..%.2f m' % (xy[0], xy[1], low[0], high[0], low[1],
+                                                    high[1]))
+
+
+class DoorOpeningTask(Task):
+    """
+    Door-Opening: obs = (tool rotation about x, tool y, tool z, handle, door angle).
+
+    Reward theta_door / theta_target (paper eq. OD_TASK_reward), times (1 + T - t) on the
+    success step with ``success_bonus``; success at the target angle; truncated at T.
+    """
+
+    name = 'door_opening'
+    action_size, observation_size = 3, 5
+    measure_name = 'door_angle_rad'
+
+    def outcome(self, obs, steps: int) -> Outcome:
+        cfg = self.config
+        door = float(obs[4])
+        success = door >= cfg.target_angle_rad
+        truncated = (not success) and steps >= cfg.max_episode_steps
+        reward = door / cfg.target_angle_rad
+        if success and cfg.success_bonus:
+            reward *= 1 + cfg.max_episode_steps - steps
+        return Outcome(float(reward), bool(success), bool(truncated))
+
+    def measure(self, obs) -> float:
+        return float(obs[4])
+
+    def start_problem(self, obs, tolerance_rad: float = np.radians(2.0)) -> str:
+        """The door and the handle must be shut (within ``tolerance_rad``)."""
+        handle, door = float(obs[3]), float(obs[4])
+        if abs(door) <= tolerance_rad and abs(handle) <= tolerance_rad:
+            return ''
+        return ('the door (%.1f deg) or the handle (%.1f deg) is not back within %.1f deg; '
+                'shut it' % (np.degrees(door), np.degrees(handle), np.degrees(tolerance_rad)))
+
+
+@dataclass(frozen=True)
+class TaskEntry:
+    """A registered task: its rules, its config class and its pybullet env factory."""
+
+    task: type
+    config: Callable
+    env: Callable
+
+
+def _object_moving() -> TaskEntry:
+    from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
+    return TaskEntry(ObjectMovingTask, ObjectMovingConfig, ObjectMovingEnv)
+
+
+def _door_opening() -> TaskEntry:
+    from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
+    return TaskEntry(DoorOpeningTask, DoorOpeningConfig, DoorOpeningEnv)
+
+
+#: The task registry: name -> a loader of its entry (loaded on use: no pybullet import).
+TASKS: Dict[str, Callable[[], TaskEntry]] = {
+    'object_moving': _object_moving,
+    'door_opening': _door_opening,
+}
+
+
+def task_entry(name: str) -> TaskEntry:
+    """Return the registered task ``name``; ValueError naming the known ones."""
+    if name not in TASKS:
+        raise ValueError('task must be one of %s, got %r' % (tuple(TASKS), name))
+    return TASKS[name]()
+
+
+def make_task(name: str, **config) -> Tuple[Task, object]:
+    """Return ``(task, config)`` for task ``name`` with config fields ``config``."""
+    entry = task_entry(name)
+    cfg = entry.config(**config)
+    return entry.task(cfg), cfg
+
+
+def make_task_env(name: str, **config):
+    """Return the pybullet env of task ``name`` with config fields ``config``."""
+    entry = task_entry(name)
+    return entry.env(entry.config(**config))
