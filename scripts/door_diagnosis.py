@@ -16,7 +16,8 @@ Variants (``--variant``):
 - ``no_bonus``: ``horizon`` without ``success_bonus``;
 - ``shipped_no_bonus``: the shipped time-limit handling without ``success_bonus``;
 - ``horizon_norm``: ``horizon`` with observations standardised by SB3's VecNormalize;
-- ``horizon_ent``: ``horizon`` with a fixed entropy coefficient of 0.05.
+- ``horizon_ent``: ``horizon`` with a fixed entropy coefficient of 0.05;
+- ``shipped_ent``: the shipped time-limit handling with a fixed entropy coefficient 0.05.
 
 Usage::
 
@@ -42,9 +43,10 @@ VARIANTS = {
     'shipped_no_bonus': ({'success_bonus': False}, True),
     'horizon_norm': ({}, False),
     'horizon_ent': ({}, False),
+    'shipped_ent': ({}, True),
 }
 #: SAC options of a variant beyond SB3's defaults.
-SAC_OPTIONS = {'horizon_ent': {'ent_coef': 0.05}}
+SAC_OPTIONS = {'horizon_ent': {'ent_coef': 0.05}, 'shipped_ent': {'ent_coef': 0.05}}
 #: Variants that standardise observations (VecNormalize, observations only).
 NORMALISED = ('horizon_norm',)
 

@@ -13,6 +13,7 @@
   <exec_depend>lifespan_fea</exec_depend>
   <exec_depend>lifespan_sim</exec_depend>
   <exec_depend>lifespan_policy</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
 

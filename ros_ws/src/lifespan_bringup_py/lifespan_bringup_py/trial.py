@@ -18,7 +18,19 @@ The tool is judged broken (:class:`FailureRule`) by any of:
 
 In the sim, ``record(execution) -> dict`` can add each execution to fea_node's damage
 ledger (``~/record_execution``): the log then holds the accumulated damage and the
-predicted executions left beside the observed count.
+predicted executions left beside the observed count. The ledger is written first, with
+the execution's number as its id (a repeated id is not added again), then the log: a
+kill between the two repeats the record on resume, which the ledger ignores, so the log
+and the ledger agree after any kill.
+
+Not every attempt is an execution. An attempt that returns ``{'event': kind, ...}`` is a
+robot fault (``robot_fault``: a protective stop, a force overrun, lost tracking) or a
+refused start (``start_refused``: the object not put back, the door not shut). It is
+logged on a line of its own (``{"event": ...}``), is neither an execution nor a task
+failure, never closes a trial, and is handed to ``recover(event)`` (the operator clears
+the fault and the runner calls hardware_node's ``~/clear_fault``, or puts the object
+back) before the next attempt. ``max_events_in_row`` events without an execution between
+them stop the trial (resumable).
 """
 
 from dataclasses import asdict, dataclass
@@ -39,10 +51,13 @@ class FailureRule:
     window: int = 5
     ask_operator: bool = False
     max_executions: int = 10_000
+    max_events_in_row: int = 20
 
     def __post_init__(self):
-        if self.failures_in_row < 1 or self.window < 1 or self.max_executions < 1:
-            raise ValueError('failures_in_row, window and max_executions must be >= 1')
+        if self.failures_in_row < 1 or self.window < 1 or self.max_executions < 1 \
+                or self.max_events_in_row < 1:
+            raise ValueError('failures_in_row, window, max_executions and '
+                             'max_events_in_row must be >= 1')
         if not 0.0 <= self.drop_fraction < 1.0:
             raise ValueError('drop_fraction must be in [0, 1)')
 
@@ -78,6 +93,7 @@ class TrialLog:
     def __init__(self, path, description: Optional[Dict] = None):
         self.path = pathlib.Path(path)
         self.description, self.rows, self.broken, self.stopped = {}, [], '', ''
+        self.events: List[Dict] = []
         if self.path.exists():
             self._read()
             if description is not None and self.description != description:
@@ -105,6 +121,8 @@ class TrialLog:
                 self.broken = entry['broken']
             elif 'stopped' in entry:
                 self.stopped = entry['stopped']
+            elif 'event' in entry:
+                self.events.append(entry)
             else:
                 self.rows.append(entry)
         # Drop a torn tail so that the next append starts on a fresh line.
@@ -127,6 +145,11 @@ class TrialLog:
         self._append(row)
         self.rows.append(row)
 
+    def event(self, entry: Dict) -> None:
+        """Append an attempt that was not an execution (a robot fault, a refused start)."""
+        self._append(entry)
+        self.events.append(entry)
+
     def close(self, reason: str) -> None:
         """Record that the tool is judged broken."""
         self._append({'broken': reason})
@@ -145,16 +168,21 @@ class TrialLog:
 
 def run_trial(execute: Callable[[], Dict], log: TrialLog, rule: FailureRule = FailureRule(),
               confirm: Optional[Callable[[str], bool]] = None,
-              record: Optional[Callable[[Dict], Dict]] = None,
-              progress: Optional[Callable[[str], None]] = None) -> Dict:
+              record: Optional[Callable[..., Dict]] = None,
+              progress: Optional[Callable[[str], None]] = None,
+              recover: Optional[Callable[[Dict], None]] = None) -> Dict:
     """
     Run executions until the tool is judged broken; return the trial's summary.
 
-    :param execute: runs one execution; returns at least ``success`` (bool), and may give
-        ``peak_force_n``, ``steps``, ``rul`` (its one-execution RUL) and ``history``.
-    :param record: adds an execution to the damage ledger (sim), returning e.g.
-        ``accumulated_damage`` and ``executions_left``.
+    :param execute: runs one attempt; returns at least ``success`` (bool), and may give
+        ``peak_force_n``, ``steps``, ``rul`` (its one-execution RUL) and ``history``; or
+        ``{'event': 'robot_fault' | 'start_refused', 'message': ...}`` when it was not an
+        execution.
+    :param record: ``record(history, execution_id)`` adds an execution to the damage
+        ledger, returning e.g. ``accumulated_damage`` and ``executions_left``.
+    :param recover: called with each event before the next attempt (the operator).
     """
+    events_in_row = 0
     while not log.broken:
         why = rule.broken(log.rows, confirm)
         if why:
@@ -163,12 +191,26 @@ def run_trial(execute: Callable[[], Dict], log: TrialLog, rule: FailureRule = Fa
         if len(log.rows) >= rule.max_executions:
             log.stop('max_executions (%d) reached' % rule.max_executions)
             break
+        if events_in_row >= rule.max_events_in_row:
+            log.stop('%d robot faults or refused starts in a row' % events_in_row)
+            break
         result = dict(execute())
+        if 'event' in result:
+            events_in_row += 1
+            result['before_execution'] = len(log.rows) + 1
+            log.event(result)
+            if progress is not None:
+                progress('%s (not an execution): %s' % (result['event'],
+                                                        result.get('message', '')))
+            if recover is not None:
+                recover(result)
+            continue
+        events_in_row = 0
         history = result.pop('history', None)
         row = {'execution': len(log.rows) + 1, 'success': bool(result.pop('success'))}
         row.update(result)
         if record is not None and history is not None:
-            row.update(record(history))
+            row.update(record(history, row['execution']))
         log.add(row)
         if progress is not None:
             progress('execution %d: %s (%d successful so far)' % (
@@ -179,8 +221,11 @@ def run_trial(execute: Callable[[], Dict], log: TrialLog, rule: FailureRule = Fa
 def summary(log: TrialLog) -> Dict:
     """Return the trial's figures: executions, successes to failure, reason, predictions."""
     last = log.rows[-1] if log.rows else {}
+    kinds = [e.get('event') for e in log.events]
     return {'trial': log.description, 'executions': len(log.rows),
             'successful_executions': log.successes, 'broken': log.broken,
+            'robot_faults': kinds.count('robot_fault'),
+            'refused_starts': kinds.count('start_refused'),
             'stopped': '' if log.broken else log.stopped,
             'predicted_executions_left': last.get('executions_left'),
             'accumulated_damage': last.get('accumulated_damage')}

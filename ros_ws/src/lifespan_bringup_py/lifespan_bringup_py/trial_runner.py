@@ -7,8 +7,12 @@ with the deterministic policy. Every finished execution is appended to the trial
 (``--log``, JSON lines, fsync'ed): a killed or crashed trial resumes with the next
 execution when started again with the same log. The tool is judged broken by
 ``--failures-in-row`` task failures in a row, a wrench signature drop
-(``--drop-fraction`` of the first ``--window`` executions' mean peak TCP force), or the
-operator (``--ask-operator``: asked on the terminal after each failed execution). In the
+(``--drop-fraction`` of the first ``--window`` executions' mean peak TCP force, the peak
+of the monitoring loop's samples), or the operator (``--ask-operator``: asked on the
+terminal after each failed execution). A robot fault (a protective stop, a force
+overrun, lost tracking) or a refused start (the object not put back) is logged apart and
+is not an execution: the runner waits for the operator, then calls ``--clear-fault``
+(hardware_node's ``~/clear_fault``) and goes on. In the
 sim, ``--record SERVICE`` (fea_node's ``/fea_node/record_execution``, with its
 ``ledger_path`` set) adds each execution to the damage ledger, and the log keeps the
 predicted executions left beside the count. ``--report LOG [LOG ...]`` prints the
@@ -23,19 +27,35 @@ from lifespan_bringup_py.trial import describe, FailureRule, report, run_trial, 
 
 
 def execution(env, sac, with_history: bool = False):
-    """Return ``execute()`` for run_trial: one deterministic episode through ``env``."""
+    """
+    Return ``execute()`` for run_trial: one deterministic episode through ``env``.
+
+    A reset refused for a robot fault or an unready scene, and a step failed by a robot
+    fault, return an event (not an execution). The peak force is the largest of the steps'
+    ``peak_force_n`` (the monitoring loop's samples on the robot).
+    """
     import numpy as np
+    from lifespan_policy.graph_env import TransportError
 
     def execute():
-        obs, _ = env.reset()
+        try:
+            obs, _ = env.reset()
+        except TransportError as exc:
+            if exc.robot_fault or exc.start_refused:
+                return {'event': 'robot_fault' if exc.robot_fault else 'start_refused',
+                        'message': str(exc), 'steps': 0}
+            raise
         done, steps, peak = False, 0, 0.0
         while not done:
             obs, _, terminated, truncated, info = env.step(
                 sac.predict(obs, deterministic=True)[0])
             steps += 1
             wrench = np.asarray(info.get('ee_wrench', np.zeros(6)), dtype=float)
-            peak = max(peak, float(np.linalg.norm(wrench[:3])))
+            peak = max(peak, float(info.get('peak_force_n', np.linalg.norm(wrench[:3]))))
             done = terminated or truncated
+        if info.get('robot_fault'):
+            return {'event': 'robot_fault', 'message': info.get('transport_error', ''),
+                    'steps': steps}
         row = {'success': bool(info.get('task_success', False)), 'steps': steps,
                'peak_force_n': peak}
         if 'transport_error' in info:
@@ -48,21 +68,48 @@ def execution(env, sac, with_history: bool = False):
 
 
 def recorder(client, tool: str, timeout_s: float = 60.0):
-    """Return record(history) -> ledger figures over fea_node's ~/record_execution."""
+    """Return record(history, execution_id) -> ledger figures over ~/record_execution."""
     from lifespan_interfaces.srv import RecordExecution
     from lifespan_tools.guard import call
     from lifespan_tools.messages import history_to_msgs
 
-    def record(history):
-        reply = call(client, RecordExecution.Request(tool=tool,
-                                                     history=history_to_msgs(history)),
-                     timeout_s)
+    def record(history, execution_id: int = 0):
+        reply = call(client, RecordExecution.Request(
+            tool=tool, history=history_to_msgs(history), execution_id=int(execution_id)),
+            timeout_s)
         if not reply.success:
             return {'ledger_error': reply.message}
         return {'ledger_executions': int(reply.executions), 'episode_rul': reply.episode_rul,
                 'accumulated_damage': reply.accumulated_damage,
                 'executions_left': reply.executions_left, 'ledger_broken': reply.broken}
     return record
+
+
+def fault_clearer(client, timeout_s: float = 60.0, ask=input, say=print):
+    """
+    Return recover(event) for run_trial: the operator, then hardware_node's ~/clear_fault.
+
+    A robot fault: the operator clears the cause on the pendant and confirms; the runner
+    calls ``~/clear_fault`` and asks again while it answers that the fault remains. A
+    refused start: the operator puts the object back (or shuts the door) and confirms.
+    """
+    from lifespan_tools.guard import call
+    from std_srvs.srv import Trigger
+
+    def recover(event):
+        say('%s: %s' % (event['event'], event.get('message', '')))
+        if event['event'] == 'start_refused':
+            ask('put the object back (or shut the door), then press Enter ')
+            return
+        while True:
+            ask('clear the cause on the pendant (unlock the stop), then press Enter ')
+            if client is None:
+                return
+            reply = call(client, Trigger.Request(), timeout_s)
+            say(reply.message)
+            if reply.success:
+                return
+    return recover
 
 
 def main(argv=None) -> int:
@@ -72,6 +119,10 @@ def main(argv=None) -> int:
     parser.add_argument('--log', help='trial log (JSON lines); resumed if it exists')
     parser.add_argument('--method', default='', help="for the report ('' = the checkpoint's)")
     parser.add_argument('--record', default='', help="fea_node's record_execution service")
+    parser.add_argument('--clear-fault', default='',
+                        help="hardware_node's clear_fault service (e.g. "
+                             "/hardware_node/clear_fault): called after each robot fault "
+                             "once the operator confirms")
     parser.add_argument('--failures-in-row', type=int, default=3)
     parser.add_argument('--drop-fraction', type=float, default=0.5)
     parser.add_argument('--window', type=int, default=5)
@@ -124,8 +175,16 @@ def main(argv=None) -> int:
 
         def confirm(question):
             return input(question + ' [y/N] ').strip().lower() in ('y', 'yes')
+        clear = None
+        if args.clear_fault:
+            from std_srvs.srv import Trigger
+            clear = node.create_client(Trigger, args.clear_fault)
+            if not clear.wait_for_service(timeout_sec=args.timeout_s):
+                raise RuntimeError('no service %s' % args.clear_fault)
         result = run_trial(execution(env, sac, record is not None), log, rule, confirm,
-                           record, lambda line: print(line, file=sys.stderr))
+                           record, lambda line: print(line, file=sys.stderr),
+                           fault_clearer(clear, args.timeout_s,
+                                         say=lambda line: print(line, file=sys.stderr)))
     except (RuntimeError, ValueError, OSError) as exc:
         print('lifespan-trial: %s' % exc, file=sys.stderr)
         return 2

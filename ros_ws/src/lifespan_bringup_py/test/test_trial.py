@@ -65,6 +65,7 @@ def test_three_failures_in_a_row_break_the_tool():
     class Log(TrialLog):
         def __init__(self):
             self.rows, self.broken, self.stopped, self.description = rows, '', '', {}
+            self.events = []
 
         def _append(self, entry):
             pass

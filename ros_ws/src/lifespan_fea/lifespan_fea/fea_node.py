@@ -109,10 +109,10 @@ class FeaNode(Node):
             self.get_logger().error('precomputing built-in tools failed: %s' % exc)
 
     @staticmethod
-    def _history(request, response):
+    def _history(request, response, min_samples: int = 2):
         """Parse the request's history, or fill a failed response and return None."""
         try:
-            return history_from_msgs(request.history)
+            return history_from_msgs(request.history, min_samples=min_samples)
         except HistoryError as exc:
             response.success, response.message = False, str(exc)
             return None
@@ -140,11 +140,13 @@ class FeaNode(Node):
         return response
 
     def _on_record(self, request, response):
-        history = self._history(request, response)
+        # An execution with no sensed loads (hardware_node senses none) is recorded too.
+        history = self._history(request, response, min_samples=0)
         if history is None:
             return response
-        reply = self.service.record(request.tool, history)
+        reply = self.service.record(request.tool, history, int(request.execution_id))
         response.success = bool(reply.success)
+        response.repeat = bool(reply.repeat)
         response.message = str(reply.message)
         response.executions = int(reply.executions)
         response.episode_rul = float(reply.episode_rul)

@@ -117,21 +117,45 @@ class DamageLedger:
         self.executions = executions
         self.log = list(log)
 
-    def record(self, history: LoadHistory, note: Optional[str] = None) -> LedgerState:
-        """Add one execution's damage and persist the ledger atomically."""
+    def recorded(self, execution_id: int) -> bool:
+        """Return whether an execution with this id (> 0) is in the ledger."""
+        return execution_id > 0 and any(e.get('execution_id') == execution_id
+                                        for e in self.log)
+
+    def record(self, history: LoadHistory, note: Optional[str] = None,
+               execution_id: int = 0) -> LedgerState:
+        """
+        Add one execution's damage and persist the ledger atomically.
+
+        :param execution_id: > 0: the caller's execution number, kept in the log; an id
+            already there is not added again (:meth:`recorded`; the state is returned as
+            it is), so a caller that repeats a record after a crash counts it once.
+        """
+        if self.recorded(execution_id):
+            return self.state()
+        if history.n_samples < 2:                # nothing sensed: counted, no damage
+            return self._append(np.zeros_like(self.accumulated), math.inf, 0.0,
+                                note or 'no loads in the history: recorded with zero damage',
+                                execution_id)
         result = estimate_rul(self.model, history, full_map=True)
         damage = result.element_damage
         if damage is None or not np.all(np.isfinite(damage)):
             raise LedgerError('the execution produced a non-finite damage map')
+        return self._append(damage, result.rul, result.max_damage, note, execution_id)
+
+    def _append(self, damage: np.ndarray, episode_rul: float, max_damage: float,
+                note: Optional[str], execution_id: int) -> LedgerState:
         accumulated = self.accumulated + damage
         executions = self.executions + 1
-        state = self._state(accumulated, executions, result.rul)
+        state = self._state(accumulated, executions, episode_rul)
         entry = {'execution': executions, 'wall_time': time.time(),
-                 'episode_rul': _finite_or_none(result.rul),
-                 'episode_max_damage': result.max_damage,
+                 'episode_rul': _finite_or_none(episode_rul),
+                 'episode_max_damage': float(max_damage),
                  'executions_left': _finite_or_none(state.executions_left)}
         if note:
             entry['note'] = note
+        if execution_id > 0:
+            entry['execution_id'] = int(execution_id)
         doc = dict(self._identity(), version=LEDGER_VERSION, executions=executions,
                    accumulated_damage=accumulated.tolist(), log=self.log + [entry])
         atomic_write(self.path, json.dumps(doc))

@@ -146,6 +146,7 @@ class RecordReply:
     executions_left: float = 0.0
     broken: bool = False
     weakest_point: Tuple[float, float] = (0.0, 0.0)
+    repeat: bool = False
 
 
 _EXPECTED = (ToolFileError, HistoryError, FeaError, LedgerError, ValueError, OSError)
@@ -227,8 +228,9 @@ class RulService:
                         (float(result.weakest_point[0]), float(result.weakest_point[1])),
                         damage, model)
 
-    def record(self, tool: str, history: LoadHistory) -> RecordReply:
-        """Answer ``record_execution`` (adds to the ledger at ``ledger_path``)."""
+    def record(self, tool: str, history: LoadHistory, execution_id: int = 0) -> RecordReply:
+        """Answer ``record_execution`` (adds to the ledger at ``ledger_path``; an
+        ``execution_id`` > 0 already there is not added again)."""
         if not self.config.ledger_path:
             return RecordReply(False, 'no ledger: set the ledger_path parameter')
         try:
@@ -236,10 +238,14 @@ class RulService:
             with self._lock:
                 if self._ledger is None or self._ledger.model is not model:
                     self._ledger = DamageLedger(pathlib.Path(self.config.ledger_path), model)
-                state = self._ledger.record(history)
+                repeat = self._ledger.recorded(int(execution_id))
+                state = self._ledger.record(history, execution_id=int(execution_id))
         except _EXPECTED as exc:
             return RecordReply(False, str(exc))
-        return RecordReply(True, '', int(state.executions), self.cap(state.episode_rul),
+        return RecordReply(True, 'execution %d is already in the ledger: not added again'
+                           % execution_id if repeat else '', int(state.executions),
+                           self.cap(state.episode_rul),
                            float(state.accumulated_damage), self.cap(state.executions_left),
                            bool(state.broken),
-                           (float(state.weakest_point[0]), float(state.weakest_point[1])))
+                           (float(state.weakest_point[0]), float(state.weakest_point[1])),
+                           repeat)

@@ -34,6 +34,25 @@ def test_ledger_accumulates_and_survives_reload(tool1_model, side_push, tmp_path
     assert not list(tmp_path.glob('*.tmp')), 'temporary files left behind'
 
 
+def test_a_repeated_execution_id_is_counted_once_across_reloads(tool1_model, side_push,
+                                                                 tmp_path):
+    """A trial killed between the ledger and its log repeats the record on resume."""
+    path = tmp_path / 'ledger.json'
+    one = estimate_rul(tool1_model, side_push, full_map=True)
+    ledger = DamageLedger(path, tool1_model)
+    for execution in (1, 2, 3):
+        ledger.record(side_push, execution_id=execution)
+    again = DamageLedger(path, tool1_model)              # the node restarted
+    assert again.recorded(3) and not again.recorded(4) and not again.recorded(0)
+    state = again.record(side_push, execution_id=3)      # the repeat
+    assert state.executions == 3
+    assert state.accumulated_damage == pytest.approx(3 * one.max_damage, rel=1e-12)
+    assert again.record(side_push, execution_id=4).executions == 4
+    assert again.record(side_push).executions == 5       # no id: always added
+    ids = [e.get('execution_id') for e in json.loads(path.read_text())['log']]
+    assert ids == [1, 2, 3, 4, None]
+
+
 def test_ledger_refuses_another_tool(tool1_model, side_push, tmp_path, cache_dir):
     path = tmp_path / 'ledger.json'
     DamageLedger(path, tool1_model).record(side_push)

@@ -18,7 +18,7 @@ Each raises :class:`TransportError` when the call fails (no reply within its tim
 after its bounded retries, or ``success=false``), and ``ValueError`` for a refused RUL.
 
 A failed step ends the episode (truncated, zero reward, the last observation) with
-``info['transport_error']``; the episode's history is then incomplete, so its RUL is
+``info['transport_error']`` (and ``info['robot_fault']`` when the robot node said so); the episode's history is then incomplete, so its RUL is
 refused (:meth:`GraphTaskEnv.load_history` raises ``ValueError``) and the episode is
 counted as a failed value, not rewarded. A failed reset raises: training cannot go on.
 """
@@ -35,7 +35,16 @@ SPACES = {'object_moving': (4, 2), 'door_opening': (5, 3)}
 
 
 class TransportError(RuntimeError):
-    """A service call that did not succeed (timeout after retries, or success=false)."""
+    """
+    A service call that did not succeed (timeout after retries, or success=false).
+
+    :param robot_fault: the robot node said the robot failed (a stop, a lost link...).
+    :param start_refused: the robot node refused a reset: the scene is not at its start.
+    """
+
+    def __init__(self, message: str, robot_fault: bool = False, start_refused: bool = False):
+        super().__init__(message)
+        self.robot_fault, self.start_refused = bool(robot_fault), bool(start_refused)
 
 
 @dataclass
@@ -49,6 +58,7 @@ class StepResult:
     task_success: bool
     loads: LoadHistory
     ee_wrench: np.ndarray
+    peak_force_n: float = 0.0
 
 
 class GraphTaskEnv(gym.Env):
@@ -95,12 +105,13 @@ class GraphTaskEnv(gym.Env):
         except TransportError as exc:
             self._lost = str(exc)
             return self._last_obs, 0.0, False, True, {
-                'task_success': False, 'transport_error': str(exc), 'ee_wrench': np.zeros(6)}
+                'task_success': False, 'transport_error': str(exc), 'ee_wrench': np.zeros(6),
+                'robot_fault': exc.robot_fault}
         self._history.append(r.loads)
         self._last_obs = obs
         return obs, float(r.task_reward), bool(r.terminated), bool(r.truncated), {
             'task_success': bool(r.task_success), 'ee_wrench': np.asarray(r.ee_wrench, float),
-            'loads': r.loads}
+            'loads': r.loads, 'peak_force_n': float(r.peak_force_n)}
 
     def load_history(self) -> LoadHistory:
         """Return the episode's loads so far; ValueError if a step of it was lost."""

@@ -132,14 +132,15 @@ class RosTransport:
         reply = self._call(self.reset_client, ResetEpisode.Request(seed=int(seed)),
                            self.retries)
         if not reply.success:
-            raise TransportError('reset refused: %s' % reply.message)
+            raise TransportError('reset refused: %s' % reply.message, reply.robot_fault,
+                                 reply.start_refused)
         return np.asarray(reply.observation, dtype=float)
 
     def step(self, action) -> StepResult:
         reply = self._call(self.step_client,
                            StepEpisode.Request(action=[float(a) for a in action]), 0)
         if not reply.success:
-            raise TransportError('step refused: %s' % reply.message)
+            raise TransportError('step refused: %s' % reply.message, reply.robot_fault)
         f, t = reply.ee_wrench.force, reply.ee_wrench.torque
         try:            # a step may record no loads (hardware_node has no contact sensing)
             loads = history_from_msgs(reply.loads, min_samples=0)
@@ -148,7 +149,8 @@ class RosTransport:
         return StepResult(np.asarray(reply.observation, dtype=float), float(reply.task_reward),
                           bool(reply.terminated), bool(reply.truncated),
                           bool(reply.task_success), loads,
-                          np.array([f.x, f.y, f.z, t.x, t.y, t.z], dtype=float))
+                          np.array([f.x, f.y, f.z, t.x, t.y, t.z], dtype=float),
+                          float(reply.peak_force_n))
 
     def estimate_rul(self, history) -> float:
         """Return the RUL; ValueError (refused, or no reply after the retries)."""

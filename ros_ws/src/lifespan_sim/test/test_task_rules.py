@@ -1,0 +1,101 @@
+"""
+One Task for sim and robot: the envs' episodes are those recorded before the rules moved.
+
+``data/reference_episodes.json`` holds three episodes per task recorded with the envs as
+they were before :mod:`lifespan_sim.tasks` took over their reward, success and
+truncation (same seeds, same action stream); today's envs must give them bit for bit.
+"""
+
+import json
+import pathlib
+
+import gymnasium as gym
+import lifespan_sim  # noqa: F401  (registers the envs)
+from lifespan_sim.tasks import DoorOpeningTask, make_task, ObjectMovingTask, task_entry, TASKS
+import numpy as np
+import pytest
+
+REFERENCE = pathlib.Path(__file__).parent / 'data' / 'reference_episodes.json'
+ENV_IDS = {'object_moving': 'lifespan/ObjectMoving-v0',
+           'door_opening': 'lifespan/DoorOpening-v0'}
+
+
+def record(task: str):
+    """Return the episodes of :data:`REFERENCE`'s recipe (seeds 0-2, action stream 7)."""
+    env = gym.make(ENV_IDS[task]).unwrapped
+    rng = np.random.default_rng(7)
+    episodes = []
+    try:
+        for seed in (0, 1, 2):
+            obs, _ = env.reset(seed=seed)
+            rows, done = [obs.tolist()], False
+            while not done:
+                a = rng.uniform(-1, 1, env.action_space.shape)
+                if task == 'door_opening' and len(rows) <= 3:     # press, then pull
+                    a = np.array([0.0, -0.3, -1.0]) if len(rows) <= 1 else \
+                        np.array([0.0, -1.0, -0.2])
+                obs, r, term, trunc, info = env.step(a)
+                rows.append([obs.tolist(), float(r), bool(term), bool(trunc),
+                             bool(info['task_success']), float(info['ee_wrench'][0])])
+                done = term or trunc
+            episodes.append(rows)
+    finally:
+        env.close()
+    return episodes
+
+
+@pytest.mark.parametrize('task', sorted(ENV_IDS))
+def test_the_envs_give_the_recorded_episodes_bit_for_bit(task):
+    reference = json.loads(REFERENCE.read_text())[task]
+    assert json.dumps(record(task)) == json.dumps(reference)
+
+
+def test_the_recorded_door_episodes_include_a_success():
+    reference = json.loads(REFERENCE.read_text())['door_opening']
+    assert any(row[4] for episode in reference for row in episode[1:])
+
+
+def test_the_registry_is_the_one_place_of_the_tasks():
+    assert sorted(TASKS) == ['door_opening', 'object_moving']
+    for name in TASKS:
+        entry = task_entry(name)
+        task, config = make_task(name)
+        assert task.name == name and entry.task is type(task)
+        env = entry.env(config)
+        try:
+            assert env.action_space.shape == (task.action_size,)
+            assert env.observation_space.shape == (task.observation_size,)
+        finally:
+            env.close()
+    with pytest.raises(ValueError, match='task must be one of'):
+        task_entry('pouring')
+
+
+def test_object_moving_rules_by_hand():
+    task, cfg = make_task('object_moving')
+    obs = np.array([-0.10, 0.02, 0.03, -0.04], dtype=np.float32)
+    out = task.outcome(obs, 3)
+    d_ee = float(np.linalg.norm(obs[:2]))
+    assert out.reward == -float(abs(obs[2]) + abs(obs[3]) + 0.5 * d_ee)
+    assert out.success and not out.truncated                     # 0.05 m from the goal
+    far = np.array([-0.1, 0.0, 0.2, 0.0], dtype=np.float32)
+    assert task.outcome(far, 19).truncated is False
+    assert task.outcome(far, 20).truncated is True
+    start = np.array([0, 0, 0.44 - 0.64, 0.0 - 0.02], dtype=np.float32)
+    assert task.start_problem(start) == ''
+    assert 'put the object back' in task.start_problem(np.zeros(4, dtype=np.float32))
+    assert isinstance(task, ObjectMovingTask)
+
+
+def test_door_opening_rules_by_hand():
+    task, cfg = make_task('door_opening')
+    assert isinstance(task, DoorOpeningTask)
+    target = cfg.target_angle_rad
+    short = np.array([0, 0, 0, 0.3, 0.5 * target], dtype=np.float32)
+    assert task.outcome(short, 2).reward == pytest.approx(0.5)
+    done = np.array([0, 0, 0, 0.3, target + 0.01], dtype=np.float32)
+    out = task.outcome(done, 4)
+    assert out.success and out.reward == pytest.approx((target + 0.01) / target * 3, rel=1e-6)
+    assert task.outcome(short, 6).truncated
+    assert task.start_problem(np.zeros(5, dtype=np.float32)) == ''
+    assert 'not back within' in task.start_problem(short)
