@@ -127,18 +127,123 @@ def test_the_calibration_command_writes_a_homography_that_finds_the_object(tmp_p
     (tmp_path / 'board.yaml').write_text(yaml.safe_dump(
         {k: [list(c) for c in v] for k, v in board.items()}))
     out = tmp_path / 'table.json'
+    # The dot of this flat scene lies on the table; without intrinsics the default (the
+    # object's top, 0.10 m) cannot be mapped and is refused.
     assert main(['--image', str(tmp_path / 'board.png'), '--board', str(tmp_path / 'board.yaml'),
-                 '--out', str(out)]) == 0
+                 '--out', str(out)]) == 2
+    assert main(['--image', str(tmp_path / 'board.png'), '--board', str(tmp_path / 'board.yaml'),
+                 '--out', str(out), '--dot-height-m', '0']) == 0
     x, y = TablePlane.load(out).to_table(*red_dot(image))
     assert math.hypot(x - 0.31, y - 0.17) < 2e-3
     (tmp_path / 'bad.yaml').write_text('0: [[0, 0], [1, 0]]\n')
     assert main(['--image', str(tmp_path / 'board.png'), '--board', str(tmp_path / 'bad.yaml'),
-                 '--out', str(tmp_path / 'x.json')]) == 2
+                 '--out', str(tmp_path / 'x.json'), '--dot-height-m', '0']) == 2
     # One corner measured 10 mm off (a whole marker off would be absorbed: 4 markers fix a
     # homography; see the checklist).
     wrong = {k: [list(c) for c in v] for k, v in board.items()}
     wrong[0][2] = [wrong[0][2][0] + 0.01, wrong[0][2][1]]
     (tmp_path / 'wrong.yaml').write_text(yaml.safe_dump(wrong))
     assert main(['--image', str(tmp_path / 'board.png'), '--board', str(tmp_path / 'wrong.yaml'),
-                 '--out', str(tmp_path / 'y.json')]) == 2
+                 '--out', str(tmp_path / 'y.json'), '--dot-height-m', '0']) == 2
     assert not (tmp_path / 'y.json').exists()
+
+
+LENS = (-0.1, 0.0, 0.0, 0.0, 0.0)          # k1 = -0.1: a barrel lens
+
+
+@pytest.mark.parametrize('dot', [(0.44, 0.0), (0.30, 0.12), (0.60, -0.10), (0.20, -0.15)])
+def test_the_dot_on_the_objects_top_through_a_lens_is_found_within_3_mm(dot):
+    from lifespan_sim.hardware.synthetic import ObliqueTable
+    scene = ObliqueTable(dot_xy=dot, dot_height_m=0.10, distortion=LENS)
+    image = scene.render()
+    k = scene.K
+    lens = Intrinsics(k[0, 0], k[1, 1], k[0, 2], k[1, 2], LENS)
+    plane = TablePlane.calibrate(image, scene.board, intrinsics=lens, dot_height_m=0.10)
+    x, y = plane.to_table(*red_dot(image))
+    assert math.hypot(x - dot[0], y - dot[1]) <= 3e-3
+    # The table's own homography puts the dot where its ray meets the table: far off.
+    naive = TablePlane.calibrate(image, scene.board)
+    assert math.hypot(*(np.subtract(naive.to_table(*red_dot(image)), dot))) > 0.05
+
+
+def test_undistortion_lowers_the_board_residual_of_a_lens():
+    from lifespan_sim.hardware.calibrate import residual_mm
+    from lifespan_sim.hardware.synthetic import ObliqueTable
+    scene = ObliqueTable(distortion=(-0.3, 0.0, 0.0, 0.0, 0.0), eye=(0.40, -0.30, 0.38))
+    image = scene.render()
+    k = scene.K
+    lens = Intrinsics(k[0, 0], k[1, 1], k[0, 2], k[1, 2], (-0.3, 0.0, 0.0, 0.0, 0.0))
+    raw = residual_mm(TablePlane.calibrate(image, scene.board), image, scene.board)
+    fixed = residual_mm(TablePlane.calibrate(image, scene.board, intrinsics=lens), image,
+                        scene.board)
+    assert fixed < 0.5 < raw
+
+
+def test_the_door_through_a_lens_within_1_5_degrees():
+    from lifespan_sim.hardware.door import DoorCalibration, sim_ready_yz
+    from lifespan_sim.hardware.synthetic import SyntheticDoor
+    y, z = sim_ready_yz('tool1')
+    door = SyntheticDoor((0.50, y, z, 0.0, math.pi / 2, 0.0))
+    door.distortion = LENS
+    shut = door.render()
+    door.door = math.radians(25.0)
+    opened = door.render()
+    door.door, door.handle = 0.0, math.radians(30.0)
+    pressed = door.render()
+    k = door.K
+    cal = DoorCalibration.calibrate(shut, opened, pressed, door.ready,
+                                    Intrinsics(k[0, 0], k[1, 1], k[0, 2], k[1, 2], LENS),
+                                    door.DOOR_ID, door.HANDLE_ID, door.marker_m, door.marker_m)
+    for handle_deg, door_deg in ((0, 0), (20, 5), (40, 30), (0, 25), (45, 35)):
+        door.handle, door.door = math.radians(handle_deg), math.radians(door_deg)
+        handle, opening = cal.angles(door.render())
+        assert abs(math.degrees(handle) - handle_deg) < 1.5
+        assert abs(math.degrees(opening) - door_deg) < 1.5
+
+
+def test_a_table_calibration_keeps_its_lens_and_height(tmp_path):
+    lens = Intrinsics(900.0, 900.0, 640.0, 480.0, LENS)
+    plane = TablePlane(np.eye(3), lens, 0.10)
+    plane.save(tmp_path / 't.json')
+    again = TablePlane.load(tmp_path / 't.json')
+    assert again.intrinsics == lens and again.dot_height_m == 0.10
+    (tmp_path / 'old.json').write_text('{"homography": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}')
+    old = TablePlane.load(tmp_path / 'old.json')
+    assert old.intrinsics is None and old.dot_height_m == 0.0
+    with pytest.raises(ValueError, match='needs the camera intrinsics'):
+        TablePlane(np.eye(3), None, 0.10)
+    with pytest.raises(ValueError, match='dot_height_m'):
+        TablePlane(np.eye(3), lens, -0.1)
+    (tmp_path / 'bad.json').write_text('{"intrinsics": [1]}')
+    with pytest.raises(ValueError, match='not a table calibration'):
+        TablePlane.load(tmp_path / 'bad.json')
+
+
+def test_intrinsics_on_the_command_line_take_distortion():
+    from lifespan_sim.hardware.calibrate import parse_intrinsics
+    assert parse_intrinsics('600,600,320,240').distortion == (0.0,) * 5
+    assert parse_intrinsics('600,600,320,240,-0.1,0.01,0,0').distortion == \
+        (-0.1, 0.01, 0.0, 0.0, 0.0)
+    assert parse_intrinsics('600,600,320,240,-0.1,0.01,0,0,0.002').distortion[4] == 0.002
+    for bad in ('600,600,320', '600,600,320,240,-0.1', '0,600,320,240', 'a,b,c,d'):
+        with pytest.raises(ValueError, match='--intrinsics'):
+            parse_intrinsics(bad)
+
+
+def test_the_realsense_distortion_model_is_honoured():
+    from types import SimpleNamespace
+    from lifespan_sim.hardware.perception import realsense_intrinsics
+    rs = SimpleNamespace(distortion=SimpleNamespace(
+        none=0, modified_brown_conrady=1, inverse_brown_conrady=2, ftheta=3,
+        brown_conrady=4, kannala_brandt4=5))
+
+    def intr(model, coeffs):
+        return SimpleNamespace(fx=600.0, fy=601.0, ppx=320.0, ppy=240.0, model=model,
+                               coeffs=coeffs)
+    assert realsense_intrinsics(intr(4, [-0.1, 0.02, 0, 0, 0.001]), rs).distortion == \
+        (-0.1, 0.02, 0.0, 0.0, 0.001)
+    assert realsense_intrinsics(intr(2, [0.0] * 5), rs).distortion == (0.0,) * 5
+    with pytest.raises(ValueError, match='not OpenCV'):
+        realsense_intrinsics(intr(2, [-0.05, 0, 0, 0, 0]), rs)
+    with pytest.raises(ValueError, match='not OpenCV'):
+        realsense_intrinsics(intr(5, [0.1, 0, 0, 0, 0]), rs)

@@ -4,9 +4,13 @@
 Object-Moving (default): the board file (YAML) maps marker ids to their corners TL, TR,
 BR, BL on the table, in the robot's base frame (m): ``{0: [[x, y], [x, y], [x, y], [x,
 y]], 1: ...}``. The image comes from a file (``--image``) or the RealSense
-(``--realsense``). The homography is written to ``--out`` (JSON, atomically); the
-residual over the board's own corners is printed in mm, and the fit is refused above
-``--max-residual-mm``.
+(``--realsense``). The red dot sits on top of the object: the calibration maps pixels to
+the plane ``--dot-height-m`` above the table (default: the task's object height, 0.10 m),
+which needs the camera's intrinsics (the RealSense's, or ``--intrinsics
+fx,fy,cx,cy[,k1,k2,p1,p2[,k3]]``); their distortion coefficients undistort every pixel.
+``--dot-height-m 0`` (a dot on the table) works without intrinsics. The calibration is
+written to ``--out`` (JSON, atomically); the residual over the board's own corners is
+printed in mm, and the fit is refused above ``--max-residual-mm``.
 
 Door-Opening (``--door``): three views of the door's two markers (door panel and lever),
 the door shut, the door opened by hand by more than 5 deg, and the handle pressed down
@@ -43,7 +47,7 @@ def residual_mm(plane, image, board) -> float:
     """Return the largest distance (mm) between the board's corners and their mapping."""
     from lifespan_sim.hardware.perception import detect
     found = detect(image)
-    errors = [np.hypot(*(np.asarray(plane.to_table(*px)) - xy))
+    errors = [np.hypot(*(np.asarray(plane.to_table_plane(*px)) - xy))
               for i in sorted(set(found) & set(board))
               for px, xy in zip(found[i], board[i])]
     return 1e3 * float(max(errors))
@@ -63,7 +67,11 @@ def main(argv=None) -> int:
     door.add_argument('--door', action='store_true', help="calibrate the door's markers")
     door.add_argument('--opened', help='an image with the door opened by more than 5 deg')
     door.add_argument('--pressed', help='an image with the handle pressed, the door shut')
-    door.add_argument('--intrinsics', help='fx,fy,cx,cy of the image files (px)')
+    parser.add_argument('--intrinsics', help='fx,fy,cx,cy[,k1,k2,p1,p2[,k3]] of the image '
+                        'files (px; OpenCV distortion coefficients)')
+    parser.add_argument('--dot-height-m', type=float, default=None,
+                        help="the dot's height above the table (default: the task's object "
+                             'height)')
     door.add_argument('--ready-pose', help='x,y,z,rx,ry,rz: the TCP in the ready pose')
     door.add_argument('--robot-ip', help='read the ready pose from the robot instead')
     door.add_argument('--door-marker', type=int, default=10)
@@ -78,6 +86,7 @@ def main(argv=None) -> int:
     from lifespan_sim.hardware.perception import RealSenseColor, TablePlane
     try:
         board = read_board(args.board)
+        intrinsics = parse_intrinsics(args.intrinsics) if args.intrinsics else None
         if args.image:
             image = cv2.imread(args.image, cv2.IMREAD_COLOR)
             if image is None:
@@ -86,9 +95,19 @@ def main(argv=None) -> int:
             camera = RealSenseColor()
             try:
                 image, _ = camera.read()
+                intrinsics = intrinsics or camera.intrinsics
             finally:
                 camera.close()
-        plane = TablePlane.calibrate(image, board)
+        height = args.dot_height_m
+        if height is None:
+            from lifespan_sim.object_moving import ObjectMovingConfig
+            height = ObjectMovingConfig().object_height_m
+            if intrinsics is None:
+                raise ValueError('the dot on the object is %.2f m above the table: give '
+                                 '--intrinsics (or --dot-height-m 0 for a dot on the '
+                                 'table)' % height)
+        plane = TablePlane.calibrate(image, board, intrinsics=intrinsics,
+                                     dot_height_m=height)
         worst = residual_mm(plane, image, board)
         if worst > args.max_residual_mm:
             raise ValueError('the fit is off by up to %.2f mm on the board (limit %.2f): '
@@ -109,11 +128,26 @@ def _numbers(text: str, n: int, what: str) -> list:
     return values
 
 
+def parse_intrinsics(text: str):
+    """Return the Intrinsics of ``fx,fy,cx,cy[,k1,k2,p1,p2[,k3]]``; ValueError if malformed."""
+    from lifespan_sim.hardware.perception import Intrinsics
+    try:
+        values = [float(v) for v in text.split(',')]
+    except ValueError:
+        values = []
+    if len(values) not in (4, 8, 9) or not all(np.isfinite(values)) or \
+            values[0] <= 0 or values[1] <= 0:
+        raise ValueError('--intrinsics needs fx,fy,cx,cy (fx, fy > 0), optionally followed by '
+                         'k1,k2,p1,p2 or k1,k2,p1,p2,k3 (OpenCV), got %r' % text)
+    dist = tuple(values[4:]) + (0.0,) * (9 - max(len(values), 4))
+    return Intrinsics(*values[:4], dist[:5])
+
+
 def calibrate_door(args) -> int:
     """Fit and save a DoorCalibration (see the module docstring); return an exit code."""
     import cv2
     from lifespan_sim.hardware.door import DoorCalibration
-    from lifespan_sim.hardware.perception import Intrinsics, RealSenseColor
+    from lifespan_sim.hardware.perception import RealSenseColor
     try:
         if args.realsense:
             camera = RealSenseColor()
@@ -136,7 +170,7 @@ def calibrate_door(args) -> int:
                 if image is None:
                     raise ValueError('%s is not an image' % path)
                 images.append(image)
-            intrinsics = Intrinsics(*_numbers(args.intrinsics, 4, '--intrinsics'))
+            intrinsics = parse_intrinsics(args.intrinsics)
         if args.robot_ip:
             import rtde_receive
             ready = rtde_receive.RTDEReceiveInterface(args.robot_ip).getActualTCPPose()

@@ -15,10 +15,10 @@ of hardware this project does not have, not a physics model.
 for the Door-Opening scene (:mod:`lifespan_sim.hardware.door`).
 """
 
-from typing import Dict, List, Tuple
+from typing import Dict, List, Sequence, Tuple
 
 import cv2
-from lifespan_sim.hardware.perception import DICTIONARY
+from lifespan_sim.hardware.perception import DICTIONARY, UNDISTORT_CRITERIA
 import numpy as np
 
 #: table canvas resolution (m per pixel) and size (pixels)
@@ -65,6 +65,103 @@ def render_markers(markers, camera_matrix: np.ndarray, image_size=(1280, 960),
                                    (w * supersample, h * supersample), flags=cv2.INTER_NEAREST)
         big[mask > 0] = warped[mask > 0]
     return cv2.resize(big, (w, h), interpolation=cv2.INTER_AREA)
+
+
+def distort_image(image: np.ndarray, camera_matrix: np.ndarray,
+                  distortion: Sequence[float], border=(90, 90, 90)) -> np.ndarray:
+    """
+    Return what a lens with ``distortion`` (OpenCV's model) makes of an ideal image.
+
+    Each output pixel looks up the ideal image where its undistorted position lies
+    (``cv2.undistortPoints``, then ``cv2.remap``).
+    """
+    h, w = image.shape[:2]
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    grid = np.stack([u, v], -1).reshape(-1, 1, 2)
+    ideal = cv2.undistortPoints(grid, camera_matrix, np.asarray(distortion, float), R=None,
+                                P=camera_matrix, criteria=UNDISTORT_CRITERIA)
+    ideal = ideal.reshape(h, w, 2).astype(np.float32)
+    return cv2.remap(image, ideal[..., 0], ideal[..., 1], cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_CONSTANT, borderValue=border)
+
+
+def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> Tuple[np.ndarray, np.ndarray]:
+    """Return (R, t) of the world in a camera at ``eye`` looking at ``target`` (z forward)."""
+    eye, target = np.asarray(eye, float), np.asarray(target, float)
+    z = target - eye
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up, float))
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    r = np.stack([x, y, z])                      # rows: camera axes in the world
+    return r, -r @ eye
+
+
+class ObliqueTable:
+    """
+    The table seen in 3D by a pinhole camera with a lens: board markers on the table, the
+    red dot on top of the object, ``dot_height_m`` above it.
+
+    The board has four 60 mm markers at the canvas corners; each plane (the table, the dot's) is drawn
+    through its own homography ``K [r1 r2 t + z r3]``, then the lens distortion is applied
+    (:func:`distort_image`).
+    """
+
+    K = np.array([[900.0, 0.0, 640.0], [0.0, 900.0, 480.0], [0.0, 0.0, 1.0]])
+
+    def __init__(self, dot_xy=(0.44, 0.0), dot_height_m: float = 0.10,
+                 distortion=(0.0, 0.0, 0.0, 0.0, 0.0), eye=(0.40, -0.45, 0.55),
+                 target=(0.40, 0.0, 0.0), supersample: int = 2):
+        self.dot_xy = np.asarray(dot_xy, float)
+        self.dot_height_m = float(dot_height_m)
+        self.distortion = tuple(float(d) for d in distortion)
+        self.r, self.t = look_at(eye, target)
+        self.supersample = int(supersample)
+        # Seen from above, the canvas (u along x, v along y) is a mirror image of its
+        # raster: each marker is drawn flipped, and its corners are named as seen.
+        w, h = CANVAS
+        self.background = np.full((h, w, 3), 235, np.uint8)
+        self.board: Dict[int, List[Tuple[float, float]]] = {}
+        dictionary = cv2.aruco.getPredefinedDictionary(DICTIONARY)
+        side = 120
+        for k, (u0, v0) in enumerate([(60, 60), (w - 180, 60), (w - 180, h - 180),
+                                      (60, h - 180)]):
+            patch = cv2.aruco.generateImageMarker(dictionary, k, side)[::-1]
+            self.background[v0:v0 + side, u0:u0 + side] = cv2.cvtColor(
+                patch, cv2.COLOR_GRAY2BGR)
+            corners = [(u0, v0 + side), (u0 + side, v0 + side), (u0 + side, v0), (u0, v0)]
+            self.board[k] = [(ORIGIN_M[0] + u * SCALE_M, ORIGIN_M[1] + v * SCALE_M)
+                             for u, v in corners]
+
+    def _homography(self, z: float) -> np.ndarray:
+        """Canvas pixel centre -> (supersampled) image pixel, for the plane at height z."""
+        s = self.supersample
+        up = np.array([[s, 0, (s - 1) / 2], [0, s, (s - 1) / 2], [0, 0, 1]])
+        a = np.array([[SCALE_M, 0, ORIGIN_M[0] + 0.5 * SCALE_M],
+                      [0, SCALE_M, ORIGIN_M[1] + 0.5 * SCALE_M], [0, 0, 1]])
+        rt = np.column_stack([self.r[:, 0], self.r[:, 1], self.t + z * self.r[:, 2]])
+        return up @ self.K @ rt @ a
+
+    def render(self, size=(1280, 960)) -> np.ndarray:
+        """Return the camera's image (BGR), lens distortion included."""
+        w, h = size
+        s = self.supersample
+        big = (w * s, h * s)
+        image = cv2.warpPerspective(self.background, self._homography(0.0), big,
+                                    flags=cv2.INTER_LINEAR, borderValue=(90, 90, 90))
+        dot = np.zeros_like(self.background)
+        mask = np.zeros(dot.shape[:2], np.uint8)
+        u, v = to_canvas(*self.dot_xy)
+        centre = (int(round(u * 16)), int(round(v * 16)))
+        cv2.circle(dot, centre, 24 * 16, (20, 20, 220), -1, lineType=cv2.LINE_AA, shift=4)
+        cv2.circle(mask, centre, 24 * 16, 255, -1, lineType=cv2.LINE_AA, shift=4)
+        hz = self._homography(self.dot_height_m)
+        dot = cv2.warpPerspective(dot, hz, big, flags=cv2.INTER_LINEAR)
+        alpha = cv2.warpPerspective(mask, hz, big, flags=cv2.INTER_LINEAR)[..., None] / 255.0
+        image = (image * (1 - alpha) + dot * alpha).astype(np.uint8)
+        image = cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+        return distort_image(image, self.K, self.distortion) if any(self.distortion) \
+            else image
 
 
 def _attach_after_move(fake_ur, after) -> None:
@@ -168,6 +265,8 @@ class SyntheticDoor:
         self.unlatch_rad, self.marker_m = float(unlatch_rad), float(marker_m)
         self.handle, self.door = 0.0, 0.0
         self.hide_door = False
+        #: the lens's distortion coefficients (OpenCV's k1, k2, p1, p2, k3)
+        self.distortion = (0.0, 0.0, 0.0, 0.0, 0.0)
         #: a door that does not close (an angle, rad), for tests of reset; None: it closes
         self.jammed_open = None
         self.hinge_axis = np.array([0.0, 1.0, 0.0])
@@ -201,8 +300,11 @@ class SyntheticDoor:
         return out
 
     def render(self) -> np.ndarray:
-        """Return the camera image of the scene now (BGR, 640 x 480)."""
-        return render_markers(self.poses(), self.K, (640, 480), side_px=240, quiet_px=48)
+        """Return the camera image of the scene now (BGR, 640 x 480), through the lens."""
+        image = render_markers(self.poses(), self.K, (640, 480), side_px=240, quiet_px=48)
+        if any(self.distortion):
+            image = distort_image(image, self.K, self.distortion, border=(128, 128, 128))
+        return image
 
     def attach(self, fake_ur) -> None:
         """Move the handle and the door as ``fake_ur`` moves."""
