@@ -3,7 +3,8 @@ Every console script a package declares is installed where ``ros2 run`` looks fo
 
 The declared scripts are read from each package's ``setup.py``, so executables added later
 are covered without touching this file. Node executables (names ending in ``_node``) must
-start, stay up and stop cleanly on SIGINT; other scripts must answer ``--help``.
+start, stay up and stop cleanly on SIGINT and on SIGTERM; other scripts must answer
+``--help``.
 """
 
 import ast
@@ -40,8 +41,21 @@ def test_every_package_is_installed():
         assert (INSTALL / name / 'share' / name / 'package.xml').is_file()
 
 
+NODES = [s for s in SCRIPTS if s[1].endswith('_node')]
+
+
 @pytest.mark.parametrize('package,name', SCRIPTS, ids=['%s/%s' % s for s in SCRIPTS])
 def test_console_script_installed_and_runs(package, name, tmp_path):
+    run_and_stop(package, name, tmp_path, signal.SIGINT)
+
+
+@pytest.mark.parametrize('package,name', NODES, ids=['%s/%s' % s for s in NODES])
+def test_every_node_stops_cleanly_on_sigterm(package, name, tmp_path):
+    """What a process supervisor (systemd, the bringup script) sends."""
+    run_and_stop(package, name, tmp_path, signal.SIGTERM)
+
+
+def run_and_stop(package, name, tmp_path, sig):
     exe = INSTALL / package / 'lib' / package / name
     assert exe.is_file() and os.access(exe, os.X_OK), '%s not installed at %s' % (name, exe)
     env = dict(os.environ, ROS_LOG_DIR=str(tmp_path), HOME=str(tmp_path),
@@ -56,7 +70,7 @@ def test_console_script_installed_and_runs(package, name, tmp_path):
     try:
         time.sleep(8.0)
         assert proc.poll() is None, 'node exited early:\n' + proc.stdout.read()
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         out, _ = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:

@@ -46,7 +46,7 @@ class World:
         self.overrun_onset = []
 
     def pushing(self, pose) -> bool:
-        """True once the tool has been at the start this attempt and is 0.15 m past it."""
+        """Return whether the tool, at the start earlier this attempt, is 0.15 m past it."""
         if pose[0] < 0.2 and pose[2] < 0.05:
             self.started = True
         return self.started and pose[0] > 0.31 and pose[2] < 0.05

@@ -121,8 +121,8 @@ def main(argv=None) -> int:
     parser.add_argument('--record', default='', help="fea_node's record_execution service")
     parser.add_argument('--clear-fault', default='',
                         help="hardware_node's clear_fault service (e.g. "
-                             "/hardware_node/clear_fault): called after each robot fault "
-                             "once the operator confirms")
+                             '/hardware_node/clear_fault): called after each robot fault '
+                             'once the operator confirms')
     parser.add_argument('--failures-in-row', type=int, default=3)
     parser.add_argument('--drop-fraction', type=float, default=0.5)
     parser.add_argument('--window', type=int, default=5)

@@ -16,6 +16,7 @@ from lifespan_interfaces.srv import EstimateRul, RecordExecution
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.history import HistoryError
 from lifespan_tools.messages import history_from_msgs
+from lifespan_tools.shutdown import exit_deadline, serve
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -185,10 +186,11 @@ class FeaNode(Node):
 def main(args=None):
     """Run fea_node until shut down."""
     rclpy.init(args=args)
+    exit_deadline(rclpy.ok, name='fea_node')
     node = None
     try:
         node = FeaNode()
-        rclpy.spin(node)
+        serve(node, rclpy.get_global_executor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

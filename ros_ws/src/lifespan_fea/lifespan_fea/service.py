@@ -229,8 +229,11 @@ class RulService:
                         damage, model)
 
     def record(self, tool: str, history: LoadHistory, execution_id: int = 0) -> RecordReply:
-        """Answer ``record_execution`` (adds to the ledger at ``ledger_path``; an
-        ``execution_id`` > 0 already there is not added again)."""
+        """
+        Answer ``record_execution`` (adds to the ledger at ``ledger_path``).
+
+        An ``execution_id`` > 0 already in the ledger is not added again.
+        """
         if not self.config.ledger_path:
             return RecordReply(False, 'no ledger: set the ledger_path parameter')
         try:

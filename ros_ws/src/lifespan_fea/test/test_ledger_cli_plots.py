@@ -35,7 +35,7 @@ def test_ledger_accumulates_and_survives_reload(tool1_model, side_push, tmp_path
 
 
 def test_a_repeated_execution_id_is_counted_once_across_reloads(tool1_model, side_push,
-                                                                 tmp_path):
+                                                                tmp_path):
     """A trial killed between the ledger and its log repeats the record on resume."""
     path = tmp_path / 'ledger.json'
     one = estimate_rul(tool1_model, side_push, full_map=True)

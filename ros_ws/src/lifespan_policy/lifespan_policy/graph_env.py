@@ -18,7 +18,8 @@ Each raises :class:`TransportError` when the call fails (no reply within its tim
 after its bounded retries, or ``success=false``), and ``ValueError`` for a refused RUL.
 
 A failed step ends the episode (truncated, zero reward, the last observation) with
-``info['transport_error']`` (and ``info['robot_fault']`` when the robot node said so); the episode's history is then incomplete, so its RUL is
+``info['transport_error']`` (and ``info['robot_fault']`` when the robot node said
+so); the episode's history is then incomplete, so its RUL is
 refused (:meth:`GraphTaskEnv.load_history` raises ``ValueError``) and the episode is
 counted as a failed value, not rewarded. A failed reset raises: training cannot go on.
 """

@@ -29,6 +29,7 @@ from lifespan_policy.train import METHODS, TASK_MEASURES, TASKS, TrainConfig
 from lifespan_policy.wrappers import LifespanInfo
 from lifespan_tools.guard import call
 from lifespan_tools.messages import history_from_msgs, history_to_msgs
+from lifespan_tools.shutdown import exit_deadline
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
@@ -235,6 +236,7 @@ def spin_in_thread(node: Node):
 def run_node(node_cls, work, args=None) -> int:
     """Create a node, spin it in a thread, run ``work(node)`` here; return an exit code."""
     rclpy.init(args=args)
+    exit_deadline(rclpy.ok, name=node_cls.__name__)
     node, executor, rc = None, None, 0
     try:
         node = node_cls()

@@ -35,6 +35,7 @@ from lifespan_sim.hardware.envelope import SafetyEnvelope
 from lifespan_sim.sim_node import fill_step_response
 from lifespan_sim.ur5e import JOINTS
 from lifespan_tools.guard import CallbackGuard
+from lifespan_tools.shutdown import exit_deadline, serve
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -215,10 +216,16 @@ class HardwareNode(Node):
 def main(args=None) -> int:
     """Serve until shut down; the arm is stopped in ``finally``. Bad parameters: exit 2."""
     rclpy.init(args=args)
+    holder = {}
+
+    def stop_arm():                         # the deadline's last resort: the arm halts
+        if holder.get('node') is not None and holder['node'].service is not None:
+            holder['node'].service.arm.stop()
+    exit_deadline(rclpy.ok, name='hardware_node', last_resort=stop_arm)
     node, rc = None, 0
     try:
-        node = HardwareNode()
-        rclpy.spin(node)
+        node = holder['node'] = HardwareNode()
+        serve(node, rclpy.get_global_executor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError, RobotFault, RuntimeError) as exc:

@@ -21,6 +21,7 @@ from lifespan_sim.sim_service import SimService
 from lifespan_sim.ur5e import JOINTS
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.messages import history_to_msgs
+from lifespan_tools.shutdown import exit_deadline, serve
 from lifespan_tools.tool import load_tool
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 import rclpy
@@ -244,10 +245,11 @@ class SimNode(Node):
 def main(args=None):
     """Run sim_node until shut down."""
     rclpy.init(args=args)
+    exit_deadline(rclpy.ok, name='sim_node')
     node = None
     try:
         node = SimNode()
-        rclpy.spin(node)
+        serve(node, rclpy.get_global_executor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

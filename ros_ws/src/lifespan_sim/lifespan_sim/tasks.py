@@ -80,7 +80,7 @@ class ObjectMovingTask(Task):
         return np.asarray(obs[2:4], dtype=float) + np.asarray(self.config.goal_xy_m, float)
 
     def start_problem(self, obs, tolerance_m: float = 0.02) -> str:
-        """The object must stand in the start region (grown by ``tolerance_m``)."""
+        """Return why the object is not in the start region (grown by ``tolerance_m``)."""
         cfg = self.config
         xy = self.object_xy(obs)
         low = np.asarray(cfg.object_start_low_m, float) - tolerance_m
@@ -88,8 +88,8 @@ class ObjectMovingTask(Task):
         if np.all(xy >= low) and np.all(xy <= high):
             return ''
         return ('put the object back: it is at (%.3f, %.3f) m, the start region is '
-                'x %.2f..%.2f, y %.2f..%.2f m' % (xy[0], xy[1], low[0], high[0], low[1],
-                                                    high[1]))
+                'x %.2f..%.2f, y %.2f..%.2f m'
+                % (xy[0], xy[1], low[0], high[0], low[1], high[1]))
 
 
 class DoorOpeningTask(Task):
@@ -118,7 +118,7 @@ class DoorOpeningTask(Task):
         return float(obs[4])
 
     def start_problem(self, obs, tolerance_rad: float = np.radians(2.0)) -> str:
-        """The door and the handle must be shut (within ``tolerance_rad``)."""
+        """Return why the door or the handle is not shut (within ``tolerance_rad``)."""
         handle, door = float(obs[3]), float(obs[4])
         if abs(door) <= tolerance_rad and abs(handle) <= tolerance_rad:
             return ''

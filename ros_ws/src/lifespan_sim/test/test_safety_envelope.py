@@ -46,8 +46,10 @@ def test_tilt_and_yaw_against_rotation_composition():
 
 def test_fuzzed_targets_and_step_sequences_never_leave_the_envelope():
     """
-    10^5 commands: random targets (5% non-finite), and sequences of small steps that keep
-    turning one way; every accepted one becomes the next start, as on the arm.
+    Fuzz 10^5 commands: random targets and sequences of small turns one way.
+
+    5% of them have a non-finite value; every accepted one becomes the next start, as on
+    the arm.
     """
     env = SafetyEnvelope().around(DOWN)
     rng = np.random.default_rng(0)

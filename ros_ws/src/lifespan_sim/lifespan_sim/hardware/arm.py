@@ -37,7 +37,6 @@ door step gets an angular speed instead of crawling at 1 mm/s.
 """
 
 from dataclasses import dataclass, field
-import math
 import threading
 import time
 from typing import List, Optional, Tuple
@@ -86,7 +85,7 @@ class Motion:
 
     @property
     def wrench(self) -> np.ndarray:
-        """Return the last sampled wrench (zeros when nothing was sampled)."""
+        """Return the last sample of the TCP force and torque (zeros if none)."""
         return self.wrenches[-1] if self.wrenches else np.zeros(6)
 
     def extend(self, other: 'Motion') -> None:

@@ -206,14 +206,14 @@ class FakeUr:
 
     # -- test and operator hooks ---------------------------------------------------------
     def trigger_protective_stop(self, why: str = 'protective stop') -> None:
-        """The controller stops the arm (rule 2): commands fail until cleared."""
+        """Stop the arm as the controller does (rule 2): commands fail until cleared."""
         self.protective_stop = True
         self._stopped_at = self.t
         self._end_program(why)
         self._event('protective_stop', why)
 
     def trigger_emergency_stop(self) -> None:
-        """The emergency stop button: the arm powers off (rule 9)."""
+        """Press the emergency stop button: the arm powers off (rule 9)."""
         self.emergency_stop = True
         self.robot_mode = ROBOT_POWER_OFF
         self._end_program('emergency stop')
@@ -221,8 +221,10 @@ class FakeUr:
 
     def operator_clear(self) -> None:
         """
-        What the operator does on the pendant: unlock a protective stop (refused within
-        5 s of it), or release an emergency stop, power on and release the brakes.
+        Do what the operator does on the pendant.
+
+        Unlock a protective stop (refused within 5 s of it), or release an emergency stop,
+        power on and release the brakes.
         """
         if self.protective_stop:
             if self.t - self._stopped_at < UNLOCK_DELAY_S - 1e-6:
@@ -237,14 +239,14 @@ class FakeUr:
             self._event('emergency_stop_released')
 
     def lose_link(self) -> None:
-        """The network drops: getters go stale, commands raise, the watchdog starves."""
+        """Drop the network: getters go stale, commands raise, the watchdog starves."""
         self.link_up = False
         self.connected = False
         self._stale = (self.pose.copy(), self.wrench.copy())
         self._event('link_lost')
 
     def restore_link(self) -> None:
-        """The network is back; the interfaces stay disconnected until ``reconnect``."""
+        """Bring the network back; the interfaces stay disconnected until ``reconnect``."""
         self.link_up = True
         self._event('link_restored')
 
@@ -382,7 +384,7 @@ class FakeUr:
         return Control()
 
     def _start_script(self) -> None:
-        """The sent script runs only with no stop active and the arm powered (rule 2)."""
+        """Run the sent script, only with no stop active and the arm powered (rule 2)."""
         if self.protective_stop or self.emergency_stop or self.robot_mode != ROBOT_RUNNING:
             self._event('script_not_started', 'a stop is active or the arm is off')
             return

@@ -99,12 +99,12 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> Tuple[np.ndarray, np.ndarray]:
 
 class ObliqueTable:
     """
-    The table seen in 3D by a pinhole camera with a lens: board markers on the table, the
-    red dot on top of the object, ``dot_height_m`` above it.
+    The table seen in 3D by a pinhole camera with a lens.
 
-    The board has four 60 mm markers at the canvas corners; each plane (the table, the dot's) is drawn
-    through its own homography ``K [r1 r2 t + z r3]``, then the lens distortion is applied
-    (:func:`distort_image`).
+    Board markers lie on the table, the red dot on top of the object, ``dot_height_m``
+    above it. The board has four 60 mm markers at the canvas corners; each plane (the
+    table, the dot's) is drawn through its own homography ``K [r1 r2 t + z r3]``, then the
+    lens distortion is applied (:func:`distort_image`).
     """
 
     K = np.array([[900.0, 0.0, 640.0], [0.0, 900.0, 480.0], [0.0, 0.0, 1.0]])
