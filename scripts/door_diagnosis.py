@@ -17,7 +17,8 @@ Variants (``--variant``):
 - ``shipped_no_bonus``: the shipped time-limit handling without ``success_bonus``;
 - ``horizon_norm``: ``horizon`` with observations standardised by SB3's VecNormalize;
 - ``horizon_ent``: ``horizon`` with a fixed entropy coefficient of 0.05;
-- ``shipped_ent``: the shipped time-limit handling with a fixed entropy coefficient 0.05.
+- ``shipped_ent``: the shipped time-limit handling with a fixed entropy coefficient 0.05;
+- ``horizon_ent10``: ``horizon`` with a fixed entropy coefficient of 0.1.
 
 Usage::
 
@@ -44,9 +45,11 @@ VARIANTS = {
     'horizon_norm': ({}, False),
     'horizon_ent': ({}, False),
     'shipped_ent': ({}, True),
+    'horizon_ent10': ({}, False),
 }
 #: SAC options of a variant beyond SB3's defaults.
-SAC_OPTIONS = {'horizon_ent': {'ent_coef': 0.05}, 'shipped_ent': {'ent_coef': 0.05}}
+SAC_OPTIONS = {'horizon_ent': {'ent_coef': 0.05}, 'shipped_ent': {'ent_coef': 0.05},
+               'horizon_ent10': {'ent_coef': 0.1}}
 #: Variants that standardise observations (VecNormalize, observations only).
 NORMALISED = ('horizon_norm',)
 

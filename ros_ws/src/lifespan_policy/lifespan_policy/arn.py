@@ -7,9 +7,13 @@ Paper, "Adaptive Reward Normalization" and "Smoothing Normalization Updates":
   500);
 - the raw bounds are percentiles of D_eta: eta_upper = P(100 - beta), eta_lower = P(beta),
   beta = 5 (eq. percentile_bound);
-- the bounds in use are smoothed by an exponential moving average after each episode,
-  eta^e = alpha_s * eta_hat + (1 - alpha_s) * eta^(e-1), alpha_s = 0.2 (eq. smooth_bound);
-  the first update takes the raw bounds as they are (eta^(-1) is not defined);
+- the bounds in use are smoothed by an exponential moving average after *every* episode
+  (the paper's text and Algorithm 1), eta^e = alpha_s * eta_hat + (1 - alpha_s) *
+  eta^(e-1), alpha_s = 0.2 (eq. smooth_bound): after a failed episode D_eta is unchanged,
+  so eta_hat is the same percentiles as before and the bounds take one more step towards
+  them (they stay where they are only once they have reached them); the first update
+  takes the raw bounds as they are (eta^(-1) is not defined), and before any successful
+  episode there are no bounds to move;
 - R_life = 1{success} * (eta - eta_lower) / (eta_upper - eta_lower), unclipped (the
   paper's linear form, ``mode='linear'``).
 
@@ -86,12 +90,22 @@ class AdaptiveRewardNormalizer:
 
     def update(self, value: float) -> None:
         """Add one successful episode's value and move the bounds (eqs. 2 and 3)."""
+        self.end_episode(value)
+
+    def end_episode(self, value: Optional[float] = None) -> None:
+        """
+        Close one episode: its value joins D_eta if it succeeded (``value`` given), then
+        the bounds take their EMA step towards the percentiles of D_eta (every episode).
+        """
         if not self.training:
             return
-        value = float(value)
-        if not math.isfinite(value):
-            raise ValueError('ARN got a non-finite value %r' % value)
-        self.history.append(value)
+        if value is not None:
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError('ARN got a non-finite value %r' % value)
+            self.history.append(value)
+        if not self.history:
+            return
         data = self._transform(np.array(self.history))
         data = data[np.isfinite(data)]
         if len(data) == 0:

@@ -19,7 +19,17 @@ bookkeeping and relabelling at sampling time):
 - an episode whose value is missing or not finite (e.g. the FEA refused a contact off the
   tool) gets no life reward and is counted (:attr:`failed_values`); it is not dropped;
 - the buffer wraps around: a slot's episode link is overwritten with the slot, and the
-  episode table has room for every episode that can still have a transition stored.
+  episode table has room for every episode that can still have a transition stored;
+- every ended episode moves the ARN bounds (:meth:`AdaptiveRewardNormalizer.end_episode`:
+  a successful one with its value, a failed one without);
+- a step the env flagged as bad data (``info['bad_data']``, non-finite observation,
+  reward or wrench: :class:`~lifespan_policy.wrappers.LifespanInfo`) is not stored: the
+  episode ends there as failed, with no life reward (before, SB3 stored it as a
+  zero-reward self-loop and bootstrapped from it);
+- :meth:`cut_running_episodes` closes episodes that will not be continued (a run resumed
+  from a checkpoint saved mid-episode starts a fresh episode): their transitions get no
+  life reward and the next transition opens a new episode at t = 0 (before, it was filed
+  under the cut episode's id and got another episode's R_life).
 """
 
 import math
@@ -77,6 +87,9 @@ class LifespanReplayBuffer(ReplayBuffer):
             self._open(int(self._current[e]))
         self.episodes_ended = 0
         self.failed_values = 0
+        #: episodes closed without their end (resumed runs); bad-data steps dropped
+        self.cut_episodes = 0
+        self.bad_steps = 0
 
     def _open(self, episode: int) -> None:
         k = episode % len(self._ep_owner)
@@ -85,6 +98,14 @@ class LifespanReplayBuffer(ReplayBuffer):
 
     def add(self, obs, next_obs, action, reward, done, infos: List[Dict[str, Any]]) -> None:
         """Store one transition per env; an ending episode gets its value and success."""
+        bad = [i for i, info in enumerate(infos) if isinstance(info, dict)
+               and info.get('bad_data')]
+        if bad:
+            if self.n_envs != 1:
+                raise ValueError('bad-data steps are only dropped with one env')
+            self.bad_steps += 1
+            self._end(0, {}, how='bad')          # nothing stored; the episode failed here
+            return
         self.steps[self.pos] = self._t
         self.episodes[self.pos] = self._current
         super().add(obs, next_obs, action, reward, done, infos)
@@ -92,19 +113,35 @@ class LifespanReplayBuffer(ReplayBuffer):
         for e in np.nonzero(np.asarray(done).reshape(-1))[0]:
             self._end(int(e), infos[e] if e < len(infos) else {})
 
-    def _end(self, env: int, info: Dict[str, Any]) -> None:
+    def cut_running_episodes(self) -> int:
+        """Close every episode with stored steps that will not go on; return how many."""
+        cut = 0
+        for e in range(self.n_envs):
+            if self._t[e] > 0:
+                self._end(e, {}, how='cut')
+                cut += 1
+        return cut
+
+    def _end(self, env: int, info: Dict[str, Any], how: str = 'ended') -> None:
+        """
+        Close the env's episode: ``how`` is 'ended' (its terminal step), 'bad' (a bad-data
+        step ended it: failed) or 'cut' (it will not go on: no episode end for ARN).
+        """
         episode = int(self._current[env])
         k = episode % len(self._ep_owner)
         value = info.get(self.value_key)
-        success = bool(info.get('task_success', False))
+        success = how == 'ended' and bool(info.get('task_success', False))
         self._ep_last[k] = self._t[env] - 1
         self._ep_success[k] = success
-        if value is None or not math.isfinite(float(value)):
+        finite = value is not None and math.isfinite(float(value))
+        if how == 'cut':
+            self.cut_episodes += 1
+        elif how == 'ended' and not finite:
             self.failed_values += 1
-        else:
+        elif finite:
             self._ep_value[k] = float(value)
-            if success and self.life_reward == 'arn':
-                self.normalizer.update(float(value))
+        if self.life_reward == 'arn' and how != 'cut':
+            self.normalizer.end_episode(float(value) if success and finite else None)
         self.episodes_ended += 1
         self._current[env] = self._next_id
         self._next_id += 1

@@ -62,7 +62,11 @@ def save(path, sac, wrapper, rows, config=None) -> None:
            'env': env.np_random.bit_generator.state if env._np_random is not None else None,
            'action_space': sac.action_space.np_random.bit_generator.state,
            'episode_seeds': wrapper.episode_seeds.bit_generator.state}
-    state = {'next_episode': wrapper.episode, 'num_timesteps': int(sac.num_timesteps),
+    # Saved mid-episode (the final save when learn() stops), the episode in progress will
+    # not be continued: the resumed run's first episode needs an id of its own.
+    running = bool(np.any(getattr(sac.replay_buffer, '_t', np.zeros(1)) > 0))
+    state = {'next_episode': wrapper.episode + int(running),
+             'num_timesteps': int(sac.num_timesteps),
              'rows': rows, 'wall_time': time.time(),
              'config': None if config is None else dataclasses.asdict(config)}
     members = {'model.zip': model.getvalue(), 'replay_buffer.pkl': buffer.getvalue(),
@@ -127,6 +131,9 @@ def restore(path, env_wrapper):
     sac = SAC.load(io.BytesIO(members['model.zip']), env=env_wrapper)
     sac.replay_buffer = pickle.loads(members['replay_buffer.pkl'])
     sac.replay_buffer.device = sac.device
+    if hasattr(sac.replay_buffer, 'cut_running_episodes'):
+        # The env starts a fresh episode: one cut mid-way at the save gets no R_life.
+        sac.replay_buffer.cut_running_episodes()
     state = json.loads(members['state.json'])
     rng = pickle.loads(members['rng.pkl'])
     np.random.set_state(rng['numpy'])

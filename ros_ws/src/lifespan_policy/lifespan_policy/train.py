@@ -53,6 +53,10 @@ class TrainConfig:
     :param rul_cap: the RUL reported for an episode that does no damage at all.
     :param env_overrides: fields of the task's config to change (e.g. ``goal_radius_m``;
         on the graph path these are the robot node's parameters).
+    :param bootstrap_time_limit: whether the critic bootstraps at the time limit (SB3's
+        ``handle_timeout_termination``); None: the task's default, True for Object-Moving
+        and False for Door-Opening, whose T = 6 ends the task (see
+        :attr:`time_limit_bootstrap`).
     """
 
     method: str = 'ours'
@@ -68,12 +72,29 @@ class TrainConfig:
     rul_cap: float = 1e12
     sac_kwargs: Dict = field(default_factory=dict)
     env_overrides: Dict = field(default_factory=dict)
+    bootstrap_time_limit: Optional[bool] = None
 
     def __post_init__(self):
         if self.method not in METHODS:
             raise ValueError('method must be one of %s, got %r' % (METHODS, self.method))
         if self.task not in TASKS:
             raise ValueError('task must be one of %s, got %r' % (TASKS, self.task))
+
+    @property
+    def time_limit_bootstrap(self) -> bool:
+        """
+        Return whether SB3 bootstraps Q at the time limit (``handle_timeout_termination``).
+
+        Door-Opening: no. Its observation has no time, T = 6 is part of the task and
+        success ends the episode without a bootstrap, so bootstrapping at the time limit
+        values holding the door short of the target at r / (1 - gamma), about 100 steps
+        of reward, against at most 6 for opening it: SAC learnt to open it (92% of the
+        episodes by 1,500 steps) and then un-learnt it, ending at 0.30-0.37 rad (README,
+        "Why SAC did not open the door").
+        """
+        if self.bootstrap_time_limit is not None:
+            return bool(self.bootstrap_time_limit)
+        return self.task != 'door_opening'
 
     @property
     def decay(self) -> float:
@@ -88,7 +109,8 @@ def buffer_kwargs(config: TrainConfig) -> Dict:
     life = {'ours': 'arn', 'torque': 'arn', 'static': 'static', 'baseline': 'none'}
     return {'gamma_b': config.decay, 'life_reward': life[config.method],
             'value_key': 'torque' if config.method == 'torque' else 'rul',
-            'arn': ArnConfig(mode=config.arn_mode, invert=config.method == 'torque')}
+            'arn': ArnConfig(mode=config.arn_mode, invert=config.method == 'torque'),
+            'handle_timeout_termination': config.time_limit_bootstrap}
 
 
 def fea_estimator(model, cap: float = 1e12) -> Callable:

@@ -15,7 +15,9 @@ env and the graph adapter (:mod:`lifespan_policy.graph_env`, which sends the see
 
 Bad data never reaches the buffer: a non-finite observation, reward or wrench ends the
 episode at once (truncated), the last finite observation is returned with a zero reward,
-and ``info['bad_data']`` says what and in which episode. An estimator that fails (the
+and ``info['bad_data']`` says what and in which episode;
+:class:`~lifespan_policy.buffer.LifespanReplayBuffer` does not store that step (the
+episode ends there as failed). An estimator that fails (the
 FEA refused the history) gives ``rul = nan`` and ``info['rul_error']``: the buffer counts
 the episode and gives it no life reward.
 """

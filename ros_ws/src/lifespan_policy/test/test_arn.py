@@ -143,3 +143,63 @@ def test_static_and_baseline_rewards():
     assert _rewards(base, [0, 1]) == pytest.approx([-1, -1])
     with pytest.raises(ValueError):
         _buffer(life_reward='bonus')
+
+
+def test_the_ema_moves_after_every_episode_worked_by_hand():
+    """Paper, eq. smooth_bound and Algorithm 1: the bounds step after failures too."""
+    arn = AdaptiveRewardNormalizer(ArnConfig(beta=0.0, alpha_s=0.2))
+    arn.end_episode(10.0)                     # D = [10]: raw bounds (10, 10)
+    arn.end_episode(None)                     # failed: D unchanged, eta_hat (10, 10)
+    assert (arn.lower, arn.upper) == (10.0, 10.0)
+    arn.end_episode(20.0)                     # D = [10, 20]: eta_hat (10, 20)
+    assert arn.lower == pytest.approx(10.0) and arn.upper == pytest.approx(12.0)
+    arn.end_episode(None)                     # 0.2 * 20 + 0.8 * 12
+    assert arn.upper == pytest.approx(13.6) and list(arn.history) == [10.0, 20.0]
+    arn.end_episode(None)                     # 0.2 * 20 + 0.8 * 13.6
+    assert arn.upper == pytest.approx(14.88) and arn.updates == 5
+    empty = AdaptiveRewardNormalizer()
+    empty.end_episode(None)                   # no success yet: no bounds to move
+    assert empty.lower is None and empty.updates == 0
+
+
+def test_the_buffer_steps_the_ema_after_a_failed_episode():
+    buf = _buffer(gamma_b=1.0, arn=ArnConfig(beta=0.0, alpha_s=0.2))
+    _episode(buf, 1, rul=10.0, task_success=True)
+    _episode(buf, 1, rul=20.0, task_success=True)                # upper 12
+    _episode(buf, 2, rul=50.0, task_success=False)               # upper 13.6, D unchanged
+    assert buf.normalizer.upper == pytest.approx(13.6)
+    assert list(buf.normalizer.history) == [10.0, 20.0]
+
+
+def test_a_bad_data_step_is_not_stored_and_ends_its_episode_as_failed():
+    buf = _buffer(gamma_b=1.0)
+    _episode(buf, 1, rul=10.0, task_success=True)
+    _episode(buf, 1, rul=30.0, task_success=True)                # bounds (10, 30)
+    buf.add(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 1)), np.array([-1.0]),
+            np.array([False]), [{}])                             # episode 2, t = 0
+    size = buf.size()
+    buf.add(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 1)), np.array([0.0]),
+            np.array([True]), [{'bad_data': 'episode 2: non-finite observation',
+                                'TimeLimit.truncated': True}])
+    assert buf.size() == size and buf.bad_steps == 1             # nothing stored
+    _episode(buf, 2, rul=30.0, task_success=True)                # episode 3: its own id
+    assert buf.steps[3:5, 0].tolist() == [0, 1]
+    assert buf.episodes[3, 0] != buf.episodes[2, 0]
+    r = _rewards(buf, [2, 3, 4])
+    assert r == pytest.approx([-1, -1 + 1, -1 + 1])              # episode 2: no R_life
+
+
+def test_a_cut_episode_gets_no_life_reward_and_the_next_starts_at_zero():
+    buf = _buffer(gamma_b=0.5)
+    _episode(buf, 1, rul=10.0, task_success=True)
+    _episode(buf, 1, rul=30.0, task_success=True)
+    for _ in range(3):                                           # cut after 3 steps
+        buf.add(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 1)), np.array([-1.0]),
+                np.array([False]), [{}])
+    assert buf.cut_running_episodes() == 1 and buf.cut_episodes == 1
+    _episode(buf, 2, rul=30.0, task_success=True)
+    assert buf.steps[5:7, 0].tolist() == [0, 1]
+    assert len(set(buf.episodes[2:5, 0])) == 1 and buf.episodes[5, 0] != buf.episodes[4, 0]
+    r = _rewards(buf, range(2, 7))
+    assert r == pytest.approx([-1, -1, -1, -1 + 0.5, -1 + 1.0])
+    assert (buf.normalizer.lower, buf.normalizer.upper) == (10.0, 30.0)

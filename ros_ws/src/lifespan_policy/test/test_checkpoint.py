@@ -10,6 +10,7 @@ import time
 import zipfile
 
 from lifespan_policy import checkpoint
+import numpy as np
 import pytest
 
 ARGS = ['--timesteps', '160', '--learning-starts', '30', '--checkpoint-every', '2']
@@ -79,3 +80,20 @@ def test_a_changed_or_foreign_file_is_refused_before_unpickling(tmp_path):
     with pytest.raises(checkpoint.CheckpointError, match='not a checkpoint'):
         checkpoint.read(bad)
     assert pathlib.Path(bad).exists()
+
+
+def test_resuming_from_a_mid_episode_checkpoint_starts_a_new_episode(tmp_path):
+    """The final checkpoint of a run stopped mid-episode: the cut episode is not merged."""
+    from lifespan_policy.runner import run
+    from lifespan_policy.train import TrainConfig
+    config = TrainConfig(method='ours', tool='tool1', seed=4, learning_starts=30)
+    sac, _ = run(config, 47, tmp_path / 'run', checkpoint_every=1000)
+    assert sac.replay_buffer._t[0] > 0                         # stopped mid-episode
+    sac, _ = run(config, 80, tmp_path / 'run', checkpoint_every=1000, resume=True)
+    buf = sac.replay_buffer
+    assert buf.steps[47, 0] == 0                               # a new episode at t = 0
+    assert buf.episodes[47, 0] != buf.episodes[46, 0]
+    assert buf.cut_episodes == 1
+    cut = buf.episodes[46, 0]
+    assert buf.life_rewards(np.nonzero(buf.episodes[:80, 0] == cut)[0],
+                            np.zeros(int(np.sum(buf.episodes[:80, 0] == cut)), int)).sum() == 0

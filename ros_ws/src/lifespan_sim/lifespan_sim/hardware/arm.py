@@ -250,8 +250,10 @@ class UrArm:
 
     def _watch(self, motion: Motion, target: np.ndarray, timeout_s: float) -> None:
         t0 = self.clock.now()
+        tick = 0
         while True:
-            self.clock.sleep(self.period_s)
+            tick += 1                 # sleep to the next tick: the loop holds its rate
+            self.clock.sleep(max(0.0, t0 + tick * self.period_s - self.clock.now()))
             try:
                 self._call(self.control.kickWatchdog, 'kickWatchdog')
                 pose, wrench = self.state()
