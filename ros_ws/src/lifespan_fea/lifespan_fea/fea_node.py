@@ -176,10 +176,16 @@ class FeaNode(Node):
         self.markers.publish(MarkerArray(markers=[marker]))
 
     def destroy_node(self):
-        """Stop the warm-up thread (it finishes the tool in hand), then destroy the node."""
+        """
+        Stop the warm-up thread, then destroy the node.
+
+        The thread gets 2 s to finish; a tool still in preparation is abandoned (the cache
+        is written atomically, so nothing half-written is left): waiting for it kept a
+        shut-down node alive for tens of seconds on a busy machine.
+        """
         self._stop.set()
         if self._warm is not None:
-            self._warm.join(timeout=60.0)
+            self._warm.join(timeout=2.0)
         return super().destroy_node()
 
 

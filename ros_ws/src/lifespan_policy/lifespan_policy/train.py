@@ -134,6 +134,14 @@ def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None
     return LifespanInfo(env, estimator, log, measure=TASK_MEASURES[config.task][1])
 
 
+#: SAC options of a task beyond SB3's defaults (``TrainConfig.sac_kwargs`` overrides them).
+#: Door-Opening: a fixed entropy coefficient. With SB3's automatic one (starting at 1.0,
+#: target entropy -3) and a 6-step episode of rewards of order 1, SAC reached 53% success
+#: and fell back to 0% (Tool1, seed 0); with 0.05 it ended at 100% of 30 deterministic
+#: trials on Tool1, seeds 0 and 1 (README, "Why SAC did not open the door").
+TASK_SAC_OPTIONS = {'door_opening': {'ent_coef': 0.05}}
+
+
 def make_sac(config: TrainConfig, env):
     """SB3 SAC with the lifespan replay buffer of the run's method."""
     from stable_baselines3 import SAC
@@ -141,6 +149,7 @@ def make_sac(config: TrainConfig, env):
               'learning_starts': config.learning_starts, 'buffer_size': config.buffer_size,
               'seed': config.seed, 'replay_buffer_class': LifespanReplayBuffer,
               'replay_buffer_kwargs': buffer_kwargs(config), 'verbose': 0}
+    kwargs.update(TASK_SAC_OPTIONS.get(config.task, {}))
     kwargs.update(config.sac_kwargs)
     return SAC('MlpPolicy', env, **kwargs)
 
