@@ -1,5 +1,5 @@
 """
-hardware_node (dry run: ur_rtde fake, synthetic camera) serves policy_node like sim_node.
+hardware_node (dry run: the model of ur_rtde, synthetic camera) serves policy_node like sim_node.
 
 The whole graph without hardware: a checkpoint trained in the sim runs its executions
 through hardware_node's reset/step; every command the fake received is inside the safety
@@ -36,7 +36,7 @@ def test_policy_node_runs_a_sim_policy_on_the_fake_robot(ros_context, tmp_path):
     assert len(moves) >= 2 * 3 + rows[0]['steps'] + rows[1]['steps']
     lo, hi = np.array(env.workspace_low_m), np.array(env.workspace_high_m)
     assert all(np.all(m[:3] >= lo) and np.all(m[:3] <= hi) for m in moves)
-    assert [c[0] for c in hw.fake.commands][-2:] == ['servoStop', 'stopScript']  # closed
+    assert [c[0] for c in hw.fake.commands][-2:] == ['stopL', 'stopScript']      # closed
 
 
 def test_with_no_robot_configured_it_serves_and_says_why(ros_context):

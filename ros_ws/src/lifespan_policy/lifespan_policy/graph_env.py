@@ -28,11 +28,13 @@ from dataclasses import dataclass
 from typing import Optional
 
 import gymnasium as gym
+from lifespan_sim.tasks import TASK_RULES
 from lifespan_tools.history import LoadHistory
 import numpy as np
 
-#: task: (observation size, action size), as the in-process envs define them.
-SPACES = {'object_moving': (4, 2), 'door_opening': (5, 3)}
+#: task: (observation size, action size), from the tasks' rules (lifespan_sim.tasks).
+SPACES = {name: (rules.observation_size, rules.action_size)
+          for name, rules in TASK_RULES.items()}
 
 
 class TransportError(RuntimeError):

@@ -23,15 +23,17 @@ from typing import Callable, Dict, List, Optional
 from lifespan_policy.arn import ArnConfig
 from lifespan_policy.buffer import LifespanReplayBuffer
 from lifespan_policy.wrappers import LifespanInfo
+from lifespan_sim.tasks import TASK_RULES
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 METHODS = ('ours', 'baseline', 'static', 'torque')
-TASKS = ('object_moving', 'door_opening')
-#: The task measure of an observation: the object-goal distance (m) for Object-Moving
-#: (obs[2:4] is the object's offset from the goal), the door angle (rad) for Door-Opening.
-TASK_MEASURES = {'object_moving': ('goal_distance_m', lambda obs: float(np.linalg.norm(obs[2:4]))),
-                 'door_opening': ('door_angle_rad', lambda obs: float(obs[4]))}
+#: The registered tasks (lifespan_sim.tasks, the one registry).
+TASKS = tuple(TASK_RULES)
+#: The task measure of an observation (name, function): the object-goal distance (m) for
+#: Object-Moving, the door angle (rad) for Door-Opening; from each task's rules.
+TASK_MEASURES = {name: (rules.measure_name, rules.measure)
+                 for name, rules in TASK_RULES.items()}
 
 
 def task_measure(task: str, obs) -> float:
@@ -94,14 +96,14 @@ class TrainConfig:
         """
         if self.bootstrap_time_limit is not None:
             return bool(self.bootstrap_time_limit)
-        return self.task != 'door_opening'
+        return bool(TASK_RULES[self.task].time_limit_bootstrap)
 
     @property
     def decay(self) -> float:
         """Return gamma_b: as given, else 0.95 (Object-Moving) or 0.9 (Door-Opening)."""
         if self.gamma_b is not None:
             return float(self.gamma_b)
-        return 0.9 if self.task == 'door_opening' else 0.95
+        return float(TASK_RULES[self.task].gamma_b)
 
 
 def buffer_kwargs(config: TrainConfig) -> Dict:
@@ -125,12 +127,8 @@ def fea_estimator(model, cap: float = 1e12) -> Callable:
 
 def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None):
     """Build the wrapped task env of a run."""
-    from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
-    from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
-    if config.task == 'object_moving':
-        env = ObjectMovingEnv(ObjectMovingConfig(tool=config.tool, **config.env_overrides))
-    else:
-        env = DoorOpeningEnv(DoorOpeningConfig(tool=config.tool, **config.env_overrides))
+    from lifespan_sim.tasks import make_task_env
+    env = make_task_env(config.task, tool=config.tool, **config.env_overrides)
     return LifespanInfo(env, estimator, log, measure=TASK_MEASURES[config.task][1])
 
 
@@ -139,7 +137,7 @@ def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None
 #: target entropy -3) and a 6-step episode of rewards of order 1, SAC reached 53% success
 #: and fell back to 0% (Tool1, seed 0); with 0.05 it ended at 100% of 30 deterministic
 #: trials on Tool1, seeds 0 and 1 (README, "Why SAC did not open the door").
-TASK_SAC_OPTIONS = {'door_opening': {'ent_coef': 0.05}}
+TASK_SAC_OPTIONS = {name: dict(rules.sac_options) for name, rules in TASK_RULES.items()}
 
 
 def make_sac(config: TrainConfig, env):

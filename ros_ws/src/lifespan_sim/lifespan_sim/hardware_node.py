@@ -32,6 +32,7 @@ from geometry_msgs.msg import Point, PoseStamped, WrenchStamped
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.hardware.arm import RobotFault, UrArm
 from lifespan_sim.hardware.envelope import SafetyEnvelope
+from lifespan_sim.hardware.tasks import HARDWARE_TASKS
 from lifespan_sim.sim_node import fill_step_response
 from lifespan_sim.ur5e import JOINTS
 from lifespan_tools.guard import CallbackGuard
@@ -43,7 +44,30 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-TASKS = ('object_moving', 'door_opening')
+TASKS = tuple(HARDWARE_TASKS)
+
+
+def object_pose(service, obs, stamp) -> PoseStamped:
+    """Object-Moving's state message: the object's position on the table (frame base)."""
+    goal = service.goal
+    pose = PoseStamped()
+    pose.header.stamp, pose.header.frame_id = stamp, 'base'
+    pose.pose.position = Point(x=float(obs[2] + goal[0]), y=float(obs[3] + goal[1]), z=0.0)
+    pose.pose.orientation.w = 1.0
+    return pose
+
+
+def door_state(service, obs, stamp) -> JointState:
+    """Door-Opening's state message: the hinge and handle angles."""
+    state = JointState(name=['door_hinge', 'door_handle'],
+                       position=[float(obs[4]), float(obs[3])])
+    state.header.stamp, state.header.frame_id = stamp, 'base'
+    return state
+
+
+#: task -> (state message type, topic, builder): what ~/object_pose or ~/door_state sends.
+STATE_TOPICS = {'object_moving': (PoseStamped, '~/object_pose', object_pose),
+                'door_opening': (JointState, '~/door_state', door_state)}
 
 
 def shipped_envelope() -> pathlib.Path:
@@ -75,6 +99,7 @@ class HardwareNode(Node):
         if p['task'] not in TASKS:
             raise ValueError('task must be one of %s, got %r' % (TASKS, p['task']))
         self.task = p['task']
+        self.hw = HARDWARE_TASKS[self.task]
         envelope = SafetyEnvelope.from_yaml(p['envelope_file'] or shipped_envelope())
         self.why, self.service = '', None
         if p['fake_robot']:
@@ -86,24 +111,20 @@ class HardwareNode(Node):
             self.get_logger().error(self.why + '; reset and step answer success=false')
         else:
             if not p['calibration_file']:
-                raise ValueError('set calibration_file (%s)' % (
-                    'the table homography' if self.task == 'object_moving' else
-                    'the door calibration'))
+                raise ValueError('set calibration_file (%s)' % self.hw.calibration_name)
             import rtde_control
             import rtde_receive
             from lifespan_sim.hardware.perception import RealSenseColor
-            calibration = self._calibration(p['calibration_file'])
+            calibration = self.hw.load_calibration(p['calibration_file'])
             arm = UrArm(rtde_control.RTDEControlInterface(p['robot_ip']),
                         rtde_receive.RTDEReceiveInterface(p['robot_ip']), envelope)
             self.arm = arm
-            self.service = self._make_service(arm, RealSenseColor(), calibration, p['tool'])
+            self.service = self.hw.make_service(arm, RealSenseColor(), calibration, p['tool'])
         self.guard = CallbackGuard(self.get_logger())
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
         self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
-        if self.task == 'object_moving':
-            self.state_pub = self.create_publisher(PoseStamped, '~/object_pose', 10)
-        else:
-            self.state_pub = self.create_publisher(JointState, '~/door_state', 10)
+        state_type, topic, self._state_msg = STATE_TOPICS[self.task]
+        self.state_pub = self.create_publisher(state_type, topic, 10)
         self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
         self.create_service(Trigger, '~/clear_fault', self.guard.service(self._on_clear))
@@ -111,42 +132,14 @@ class HardwareNode(Node):
             self.task, 'dry run: fake robot, synthetic camera' if p['fake_robot'] else
             p['robot_ip'] or 'no robot'))
 
-    def _calibration(self, path):
-        if self.task == 'object_moving':
-            from lifespan_sim.hardware.perception import TablePlane
-            return TablePlane.load(path)
-        from lifespan_sim.hardware.door import DoorCalibration
-        return DoorCalibration.load(path)
-
-    def _make_service(self, arm, camera, calibration, tool):
-        if self.task == 'object_moving':
-            from lifespan_sim.hardware.service import HardwareObjectMovingConfig, \
-                HardwareService
-            from lifespan_sim.object_moving import ObjectMovingConfig
-            return HardwareService(arm, camera, calibration, HardwareObjectMovingConfig(
-                task=ObjectMovingConfig(tool=tool)))
-        from lifespan_sim.door_opening import DoorOpeningConfig
-        from lifespan_sim.hardware.door import HardwareDoorConfig, HardwareDoorService
-        return HardwareDoorService(arm, camera, calibration, HardwareDoorConfig(
-            task=DoorOpeningConfig(tool=tool)))
-
     def _dry_run(self, p, envelope):
-        """Return the service over the ur_rtde fake and a synthetic scene, calibrated."""
-        from lifespan_sim.hardware.fake_rtde import FakeUr
-        if self.task == 'object_moving':
-            from lifespan_sim.hardware.perception import TablePlane
-            from lifespan_sim.hardware.synthetic import SyntheticTable
-            self.fake = FakeUr(pose=(0.30, 0.10, 0.20, 3.141592653589793, 0.0, 0.0))
-            scene = SyntheticTable()
-            calibration = TablePlane.calibrate(scene.render(), scene.board)
-        else:
-            from lifespan_sim.hardware.door import dry_run_door
-            self.fake, scene, calibration = dry_run_door(p['tool'])
+        """Return the service over the ur_rtde model and a synthetic scene, calibrated."""
+        self.fake, scene, calibration = self.hw.dry_run(p['tool'])
         scene.attach(self.fake)
         self.scene = scene
         arm = UrArm(self.fake.control(), self.fake.receive(), envelope, clock=self.fake.clock)
         self.arm = arm
-        return self._make_service(arm, scene.source(), calibration, p['tool'])
+        return self.hw.make_service(arm, scene.source(), calibration, p['tool'])
 
     def _on_reset(self, request, response):
         if self.service is None:
@@ -190,20 +183,7 @@ class HardwareNode(Node):
             js = JointState(name=list(JOINTS), position=[float(v) for v in q])
             js.header.stamp = stamp
             self.joint_pub.publish(js)
-        obs = reply.observation
-        if self.task == 'object_moving':
-            goal = self.service.goal
-            pose = PoseStamped()
-            pose.header.stamp, pose.header.frame_id = stamp, 'base'
-            pose.pose.position = Point(x=float(obs[2] + goal[0]), y=float(obs[3] + goal[1]),
-                                       z=0.0)
-            pose.pose.orientation.w = 1.0
-            self.state_pub.publish(pose)
-        else:
-            state = JointState(name=['door_hinge', 'door_handle'],
-                               position=[float(obs[4]), float(obs[3])])
-            state.header.stamp, state.header.frame_id = stamp, 'base'
-            self.state_pub.publish(state)
+        self.state_pub.publish(self._state_msg(self.service, reply.observation, stamp))
         return response
 
     def destroy_node(self):

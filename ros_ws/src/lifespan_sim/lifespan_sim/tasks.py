@@ -32,8 +32,14 @@ class Task:
     name = ''
     action_size = 0
     observation_size = 0
-    #: (name, unit) of the per-episode task measure.
+    #: the name (with its unit) of the per-episode task measure.
     measure_name = ''
+    #: the paper's credit-assignment decay gamma_b for this task (its table).
+    gamma_b = 0.95
+    #: whether the critic bootstraps at the time limit (see lifespan_policy.train).
+    time_limit_bootstrap = True
+    #: SAC options beyond SB3's defaults for this task (see lifespan_policy.train).
+    sac_options: Dict = {}
 
     def __init__(self, config):
         self.config = config
@@ -42,7 +48,8 @@ class Task:
         """Return reward, success and truncation of the step that ended at ``obs``."""
         raise NotImplementedError
 
-    def measure(self, obs) -> float:
+    @staticmethod
+    def measure(obs) -> float:
         """Return the task measure of an observation."""
         raise NotImplementedError
 
@@ -72,7 +79,8 @@ class ObjectMovingTask(Task):
         truncated = (not success) and steps >= cfg.max_episode_steps
         return Outcome(reward, success, bool(truncated))
 
-    def measure(self, obs) -> float:
+    @staticmethod
+    def measure(obs) -> float:
         return float(np.linalg.norm(np.asarray(obs, dtype=float)[2:4]))
 
     def object_xy(self, obs) -> np.ndarray:
@@ -103,6 +111,10 @@ class DoorOpeningTask(Task):
     name = 'door_opening'
     action_size, observation_size = 3, 5
     measure_name = 'door_angle_rad'
+    gamma_b = 0.9
+    # T = 6 ends the task and the observation has no time: see lifespan_policy.train.
+    time_limit_bootstrap = False
+    sac_options = {'ent_coef': 0.05}
 
     def outcome(self, obs, steps: int) -> Outcome:
         cfg = self.config
@@ -114,7 +126,8 @@ class DoorOpeningTask(Task):
             reward *= 1 + cfg.max_episode_steps - steps
         return Outcome(float(reward), bool(success), bool(truncated))
 
-    def measure(self, obs) -> float:
+    @staticmethod
+    def measure(obs) -> float:
         return float(obs[4])
 
     def start_problem(self, obs, tolerance_rad: float = np.radians(2.0)) -> str:
@@ -150,6 +163,9 @@ TASKS: Dict[str, Callable[[], TaskEntry]] = {
     'object_moving': _object_moving,
     'door_opening': _door_opening,
 }
+#: The rules of each registered task, by name (no env is loaded).
+TASK_RULES: Dict[str, type] = {'object_moving': ObjectMovingTask,
+                               'door_opening': DoorOpeningTask}
 
 
 def task_entry(name: str) -> TaskEntry:
