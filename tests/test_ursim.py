@@ -128,7 +128,7 @@ def test_rule_7_getters_answer_and_the_link_state_is_reported(ur):
 
 
 def test_force_limit_is_watched_during_the_move(ur):
-    """URSim's F/T reads about zero: a limit of 0.5 N stands in for a contact."""
+    """Stand a 0.5 N limit in for a contact (URSim's F/T reads about zero)."""
     control, receive, _, start, envelope = ur
     arm = UrArm(control, receive, SafetyEnvelope(
         workspace_low_m=envelope.workspace_low_m, workspace_high_m=envelope.workspace_high_m,

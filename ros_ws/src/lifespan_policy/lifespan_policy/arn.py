@@ -94,8 +94,10 @@ class AdaptiveRewardNormalizer:
 
     def end_episode(self, value: Optional[float] = None) -> None:
         """
-        Close one episode: its value joins D_eta if it succeeded (``value`` given), then
-        the bounds take their EMA step towards the percentiles of D_eta (every episode).
+        Close one episode and take the bounds' EMA step (every episode).
+
+        A successful episode's value (``value`` given) joins D_eta first; the bounds then
+        step towards the percentiles of D_eta.
         """
         if not self.training:
             return

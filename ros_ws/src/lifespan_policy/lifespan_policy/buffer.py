@@ -124,8 +124,10 @@ class LifespanReplayBuffer(ReplayBuffer):
 
     def _end(self, env: int, info: Dict[str, Any], how: str = 'ended') -> None:
         """
-        Close the env's episode: ``how`` is 'ended' (its terminal step), 'bad' (a bad-data
-        step ended it: failed) or 'cut' (it will not go on: no episode end for ARN).
+        Close the env's episode.
+
+        ``how`` is 'ended' (its terminal step), 'bad' (a bad-data step ended it: failed)
+        or 'cut' (it will not go on: no episode end for ARN).
         """
         episode = int(self._current[env])
         k = episode % len(self._ep_owner)
