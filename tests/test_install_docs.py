@@ -30,6 +30,7 @@ PROVIDERS = {
     'skfem': ('pip', 'scikit-fem'), 'torch': ('pip', 'torch'),
     'cv2': ('rosdep', 'python3-opencv'), 'pyrealsense2': ('pip', 'pyrealsense2'),
     'rtde_control': ('pip', 'ur-rtde'), 'rtde_receive': ('pip', 'ur-rtde'),
+    'dashboard_client': ('pip', 'ur-rtde'), 'std_srvs': ('rosdep', 'std_srvs'),
     'ray': ('pip', 'ray'), 'tqdm': ('pip', 'tqdm'),
     'ament_index_python': ('rosdep', 'ament_index_python'),
 }
