@@ -20,6 +20,8 @@ import numpy as np  # noqa: E402
 #: a camera close to the tool and the object (eye, target), Object-Moving; Door-Opening
 #: keeps its env's own camera
 OBJECT_CAMERA = ((0.34, 0.52, 0.40), (0.44, 0.0, 0.04))
+#: task -> the camera of its contact frame (a task not named keeps its env's own)
+CAMERAS = {'object_moving': OBJECT_CAMERA}
 
 
 def _peak(history) -> float:
@@ -36,19 +38,15 @@ def contact_frame(run_dir, path, seed: int = 10_000, title: str = '') -> dict:
     """
     from lifespan_policy import checkpoint
     from lifespan_policy.train import TrainConfig
-    from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
-    from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
+    from lifespan_sim.tasks import make_task_env
     from lifespan_tools.tool import load_tool
     run_dir = pathlib.Path(run_dir)
     sac, state = checkpoint.load_policy(run_dir / 'checkpoint.zip')
     config = TrainConfig(**state['config'])
-    if config.task == 'object_moving':
-        env = ObjectMovingEnv(ObjectMovingConfig(tool=config.tool, **config.env_overrides),
-                              render_mode='rgb_array')
-        env.camera = OBJECT_CAMERA
-    else:
-        env = DoorOpeningEnv(DoorOpeningConfig(tool=config.tool, **config.env_overrides),
-                             render_mode='rgb_array')
+    env = make_task_env(config.task, render_mode='rgb_array', tool=config.tool,
+                        **config.env_overrides)
+    if config.task in CAMERAS:
+        env.camera = CAMERAS[config.task]
     env.image_size = (480, 360)
     try:
         obs, _ = env.reset(seed=seed)

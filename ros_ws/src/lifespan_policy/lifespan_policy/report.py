@@ -197,9 +197,10 @@ def plot_outcomes(evals: List[Dict], path: pathlib.Path) -> None:
     ax_m.set_xticks(range(1, len(evals) + 1))
     ax_m.set_xticklabels(names)
     ax_m.set_ylabel(MEASURE[task])
-    if task == 'object_moving':
-        ax_m.axhline(0.05, color='grey', ls='--', lw=0.8, label='success radius (default)')
-        ax_m.legend(fontsize=8)
+    from lifespan_sim.tasks import make_task
+    what, threshold = make_task(task)[0].success_threshold()
+    ax_m.axhline(threshold, color='grey', ls='--', lw=0.8, label='%s (default)' % what)
+    ax_m.legend(fontsize=8)
     fig.suptitle('%s, %s: task outcome' % (task, evals[0]['config']['tool']))
     fig.tight_layout()
     fig.savefig(path, dpi=120)

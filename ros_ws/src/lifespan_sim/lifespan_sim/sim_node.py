@@ -15,9 +15,8 @@ import os
 from geometry_msgs.msg import Point, PoseStamped, Vector3, Wrench, WrenchStamped
 from lifespan_interfaces.msg import LoadSamples
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
-from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv, DoorRandomization
-from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv, Randomization
 from lifespan_sim.sim_service import SimService
+from lifespan_sim.tasks import task_entry, TASK_RULES
 from lifespan_sim.ur5e import JOINTS
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.messages import history_to_msgs
@@ -29,13 +28,30 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-#: task: (config class, env class, randomization class, randomized quantities)
-TASKS = {
-    'object_moving': (ObjectMovingConfig, ObjectMovingEnv, Randomization,
-                      ('tool_friction', 'floor_friction', 'object_mass_kg')),
-    'door_opening': (DoorOpeningConfig, DoorOpeningEnv, DoorRandomization,
-                     ('tool_friction', 'spring_scale')),
-}
+#: The registered tasks (lifespan_sim.tasks).
+TASKS = tuple(TASK_RULES)
+
+
+def object_pose(env) -> PoseStamped:
+    """Object-Moving's state message: the object's pose (frame world)."""
+    state = PoseStamped()
+    state.header.frame_id = 'world'
+    x, y = env.object_xy()
+    state.pose.position = Point(x=float(x), y=float(y), z=float(env.plate_z))
+    state.pose.orientation.w = 1.0
+    return state
+
+
+def door_state(env) -> JointState:
+    """Door-Opening's state message: the hinge and handle angles."""
+    handle, door = env.angles()
+    return JointState(name=['door_hinge', 'door_handle'],
+                      position=[float(door), float(handle)])
+
+
+#: task -> (state message type, topic, builder from the env).
+STATE_TOPICS = {'object_moving': (PoseStamped, '~/object_pose', object_pose),
+                'door_opening': (JointState, '~/door_state', door_state)}
 
 
 def fill_step_response(reply, response) -> bool:
@@ -73,7 +89,10 @@ class SimNode(Node):
         task = self.get_parameter('task').value
         if task not in TASKS:
             raise ValueError('unknown task %r (available: %s)' % (task, ', '.join(TASKS)))
-        config_cls, env_cls, rand_cls, randomized = TASKS[task]
+        entry = task_entry(task)
+        config_cls, env_cls = entry.config, entry.env
+        rand_cls = type(config_cls().randomization)
+        randomized = tuple(f.name for f in dataclasses.fields(rand_cls))
         self.task = task
         self.declare_parameter('tool', 'tool1', ParameterDescriptor(
             description='built-in tool id or tool YAML path; may be set between episodes'))
@@ -91,9 +110,9 @@ class SimNode(Node):
             lo, hi = getattr(dr, name)
             self.declare_parameter(name + '_min', lo, _range(0.0, 100.0, name + ' low'))
             self.declare_parameter(name + '_max', hi, _range(0.0, 100.0, name + ' high'))
-        if task == 'object_moving':
-            self.declare_parameter('goal_radius_m', defaults.goal_radius_m, _range(
-                0.005, 0.5, 'success when the object centre is this close to the goal (m)'))
+        tunable = entry.task.node_parameters
+        for name, (lo, hi, text) in tunable.items():
+            self.declare_parameter(name, getattr(defaults, name), _range(lo, hi, text))
         p = {n: self.get_parameter(n).value for n in (
             'tool', 'seed', 'gui', 'control_period_s', 'physics_hz')}
         rand = rand_cls(*[(self.get_parameter(n + '_min').value,
@@ -101,9 +120,9 @@ class SimNode(Node):
         base = config_cls(physics_hz=p['physics_hz'], randomization=rand)
         if p['control_period_s'] > 0.0:
             base = dataclasses.replace(base, control_period_s=p['control_period_s'])
-        if task == 'object_moving':
-            base = dataclasses.replace(
-                base, goal_radius_m=self.get_parameter('goal_radius_m').value)
+        if tunable:
+            base = dataclasses.replace(base, **{
+                name: self.get_parameter(name).value for name in tunable})
         self._config_for = lambda tool: dataclasses.replace(base, tool=tool)
         self._env_cls, self._gui = env_cls, bool(p['gui'])
         if p['gui'] and not os.environ.get('DISPLAY'):
@@ -121,10 +140,8 @@ class SimNode(Node):
             self.guard.action(self._after_set_parameters, self._no_env))
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
         self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
-        if task == 'object_moving':
-            self.state_pub = self.create_publisher(PoseStamped, '~/object_pose', 10)
-        else:
-            self.state_pub = self.create_publisher(JointState, '~/door_state', 10)
+        state_type, topic, self._state_msg = STATE_TOPICS[task]
+        self.state_pub = self.create_publisher(state_type, topic, 10)
         self.loads_pub = self.create_publisher(LoadSamples, '~/tool_loads', 10)
         self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
@@ -218,16 +235,7 @@ class SimNode(Node):
                         position=[float(q) for q in env.robot.joint_positions()])
         js.header.stamp = stamp
         self.joint_pub.publish(js)
-        if self.task == 'object_moving':
-            state = PoseStamped()
-            state.header.frame_id = 'world'
-            x, y = env.object_xy()
-            state.pose.position = Point(x=float(x), y=float(y), z=float(env.plate_z))
-            state.pose.orientation.w = 1.0
-        else:
-            handle, door = env.angles()
-            state = JointState(name=['door_hinge', 'door_handle'],
-                               position=[float(door), float(handle)])
+        state = self._state_msg(env)
         state.header.stamp = stamp
         self.state_pub.publish(state)
         loads = LoadSamples(samples=response.loads)

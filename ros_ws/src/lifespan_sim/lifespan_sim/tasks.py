@@ -40,6 +40,8 @@ class Task:
     time_limit_bootstrap = True
     #: SAC options beyond SB3's defaults for this task (see lifespan_policy.train).
     sac_options: Dict = {}
+    #: config fields sim_node offers as parameters: name -> (low, high, description).
+    node_parameters: Dict[str, Tuple[float, float, str]] = {}
 
     def __init__(self, config):
         self.config = config
@@ -57,6 +59,10 @@ class Task:
         """Return why ``obs`` is not a valid start of an execution, or ''."""
         return ''
 
+    def success_threshold(self) -> Tuple[str, float]:
+        """Return (what, value) of the task measure at which an episode succeeds."""
+        raise NotImplementedError
+
 
 class ObjectMovingTask(Task):
     """
@@ -69,6 +75,8 @@ class ObjectMovingTask(Task):
     name = 'object_moving'
     action_size, observation_size = 2, 4
     measure_name = 'goal_distance_m'
+    node_parameters = {'goal_radius_m': (
+        0.005, 0.5, 'success when the object centre is this close to the goal (m)')}
 
     def outcome(self, obs, steps: int) -> Outcome:
         cfg = self.config
@@ -82,6 +90,9 @@ class ObjectMovingTask(Task):
     @staticmethod
     def measure(obs) -> float:
         return float(np.linalg.norm(np.asarray(obs, dtype=float)[2:4]))
+
+    def success_threshold(self) -> Tuple[str, float]:
+        return 'success radius', float(self.config.goal_radius_m)
 
     def object_xy(self, obs) -> np.ndarray:
         """Return the object's (x, y) from an observation."""
@@ -129,6 +140,9 @@ class DoorOpeningTask(Task):
     @staticmethod
     def measure(obs) -> float:
         return float(obs[4])
+
+    def success_threshold(self) -> Tuple[str, float]:
+        return 'target angle', float(self.config.target_angle_rad)
 
     def start_problem(self, obs, tolerance_rad: float = np.radians(2.0)) -> str:
         """Return why the door or the handle is not shut (within ``tolerance_rad``)."""
@@ -182,7 +196,7 @@ def make_task(name: str, **config) -> Tuple[Task, object]:
     return entry.task(cfg), cfg
 
 
-def make_task_env(name: str, **config):
+def make_task_env(name: str, render_mode=None, **config):
     """Return the pybullet env of task ``name`` with config fields ``config``."""
     entry = task_entry(name)
-    return entry.env(entry.config(**config))
+    return entry.env(entry.config(**config), render_mode=render_mode)
