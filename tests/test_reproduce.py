@@ -67,3 +67,24 @@ def test_ray_tasks_in_fresh_workers_gathered_into_one_folder(tmp_path):
     for run in runs:
         assert (tmp_path / 'eval' / ('%s.json' % run.name)).is_file()
         assert (tmp_path / run.name / 'episodes.csv').is_file()
+
+
+def test_the_convergence_rule_sets_apart_seeds_where_a_method_did_not_converge():
+    """A factor is comparable only where both methods reach 90% success on the seed."""
+    def run(rul, success):
+        return {'rul_mean': rul, 'rul_mean_success': rul, 'success_rate': success}
+    ours = {0: run(400.0, 0.97), 1: run(90.0, 0.95), 2: run(50.0, 0.60)}
+    baseline = {0: run(100.0, 0.92), 1: run(10.0, 0.99), 2: run(5.0, 1.00)}
+    runs = {('object_moving', 'tool1', 'ours'): ours,
+            ('object_moving', 'tool1', 'baseline'): baseline}
+    split = reproduce.comparable_factor(runs, 'object_moving', 'tool1', 'ours')
+    assert split['comparable'] == [(0, 4.0), (1, 9.0)]
+    assert split['apart'] == [(2, 10.0, 0.60, 1.00)]
+    paper = reproduce.paper_markdown(runs)
+    row = [line for line in paper.splitlines() if line.startswith('| tool1 |')][0]
+    assert '6× geometric mean (s0 4, s1 9; 2 seed(s))' in row       # sqrt(4 * 9) = 6
+    assert 's2 10× (success 0.60 / 1.00)' in row
+    assert '| tool1 | 4.61× | not run |' in paper                     # the door: not run
+    runs[('object_moving', 'tool1', 'ours')][0]['success_rate'] = 0.5
+    runs[('object_moving', 'tool1', 'ours')][1]['success_rate'] = 0.5
+    assert 'none (no seed where both reach 90%)' in reproduce.paper_markdown(runs)

@@ -260,6 +260,51 @@ def paired_factor(runs: Dict, task: str, tool: str, method: str,
     return {'factors': factors, 'why': why, 'skipped': skipped}
 
 
+#: A factor is comparable only where both methods reach this success rate on the seed:
+#: elsewhere it measures which one converged, not the life reward (the R_life is
+#: positive only on success, so it also acts as a success bonus).
+CONVERGED = 0.9
+
+
+def comparable_factor(runs: Dict, task: str, tool: str, method: str,
+                      against: str = 'baseline') -> Dict:
+    """
+    Split the paired factors by the convergence rule (:data:`CONVERGED`).
+
+    ``{'comparable': [(seed, factor)], 'apart': [(seed, factor or None, success of
+    method, success of against)], 'why': ''}``.
+    """
+    a, b = runs.get((task, tool, method), {}), runs.get((task, tool, against), {})
+    seeds = sorted(set(a) & set(b))
+    out = {'comparable': [], 'apart': [], 'why': '' if seeds else 'not run'}
+    for seed in seeds:
+        x, y = a[seed]['rul_mean'], b[seed]['rul_mean']
+        factor = x / y if x is not None and y is not None and x > 0 and y > 0 else None
+        sa, sb = a[seed]['success_rate'], b[seed]['success_rate']
+        if factor is not None and sa >= CONVERGED and sb >= CONVERGED:
+            out['comparable'].append((seed, factor))
+        else:
+            out['apart'].append((seed, factor, sa, sb))
+    return out
+
+
+def _comparable(f: Dict) -> str:
+    v = [x for _, x in f['comparable']]
+    if not v:
+        return f['why'] or 'none (no seed where both reach %.0f%%)' % (100 * CONVERGED)
+    geo = float(np.exp(np.mean(np.log(v))))
+    return '%.3g× geometric mean (%s; %d seed(s))' % (
+        geo, ', '.join('s%d %.3g' % (s, x) for s, x in f['comparable']), len(v))
+
+
+def _apart(f: Dict) -> str:
+    if not f['apart']:
+        return '–'
+    return '; '.join('s%d %s (success %.2f / %.2f)' % (
+        s, '%.3g×' % x if x is not None else 'undefined', sa, sb)
+        for s, x, sa, sb in f['apart'])
+
+
 def _x(f: Dict) -> str:
     v = f['factors']
     if not v:
@@ -284,13 +329,19 @@ def paper_markdown(runs: Dict) -> str:
     lines = ['# Beside the paper', '',
              'Factors: the mean RUL of a method over the mean RUL of the other on the same '
              'seed (100 evaluation trials each), averaged over the seeds both have; the '
-             'per-seed factors in brackets. Success rates: mean over seeds.', '',
+             'per-seed factors in brackets. Success rates: mean over seeds. A factor is '
+             '*comparable* only on a seed where both methods reach %.0f%% success; the '
+             'other seeds are shown apart with their success (ours / the other), since '
+             'there the factor measures which method converged.' % (100 * CONVERGED), '',
              '## Q1: Object-Moving, ours against baseline (paper: %s)' % PAPER[om], '',
-             '| tool | ours / baseline | the same, successful trials only | success ours | '
-             'success baseline |', '|---|---|---|---|---|']
+             '| tool | comparable | not comparable | all seeds | the same, successful '
+             'trials only | success ours | success baseline |',
+             '|---|---|---|---|---|---|---|']
     for tool in OM_TOOLS:
-        lines.append('| %s | %s | %s | %s | %s |' % (
-            tool, _x(paired_factor(runs, om, tool, 'ours')),
+        split = comparable_factor(runs, om, tool, 'ours')
+        lines.append('| %s | %s | %s | %s | %s | %s | %s |' % (
+            tool, _comparable(split), _apart(split),
+            _x(paired_factor(runs, om, tool, 'ours')),
             _x(paired_factor(runs, om, tool, 'ours', key='rul_mean_success')),
             _success(runs, om, tool, 'ours'), _success(runs, om, tool, 'baseline')))
     lines += ['', '## Q2: ARN against a static reward (paper: ARN higher and steadier on '
@@ -310,11 +361,12 @@ def paper_markdown(runs: Dict) -> str:
             _x(paired_factor(runs, om, tool, 'ours', 'torque')),
             _success(runs, om, tool, 'torque')))
     lines += ['', '## Q4: Door-Opening, ours against baseline', '',
-              '| tool | paper | here | success ours | success baseline |',
-              '|---|---|---|---|---|']
+              '| tool | paper | comparable | not comparable | all seeds | success ours | '
+              'success baseline |', '|---|---|---|---|---|---|---|']
     for tool in DOOR_TOOLS:
-        lines.append('| %s | %.2f× | %s | %s | %s |' % (
-            tool, PAPER[('door_opening', tool)],
+        split = comparable_factor(runs, 'door_opening', tool, 'ours')
+        lines.append('| %s | %.2f× | %s | %s | %s | %s | %s |' % (
+            tool, PAPER[('door_opening', tool)], _comparable(split), _apart(split),
             _x(paired_factor(runs, 'door_opening', tool, 'ours')),
             _success(runs, 'door_opening', tool, 'ours'),
             _success(runs, 'door_opening', tool, 'baseline')))
