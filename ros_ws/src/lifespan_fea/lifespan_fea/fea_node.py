@@ -8,6 +8,8 @@ wheels). After each answer the damage map is published as a MarkerArray.
 """
 
 import dataclasses
+import os
+import sys
 import threading
 
 from geometry_msgs.msg import Point
@@ -175,6 +177,10 @@ class FeaNode(Node):
         marker.colors = [c for c in colors for _ in range(3)]
         self.markers.publish(MarkerArray(markers=[marker]))
 
+    def warming_up(self) -> bool:
+        """Return whether the warm-up thread is still preparing a tool."""
+        return self._warm is not None and self._warm.is_alive()
+
     def destroy_node(self):
         """
         Stop the warm-up thread, then destroy the node.
@@ -203,6 +209,13 @@ def main(args=None):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if node is not None and node.warming_up():
+        # The warm-up is inside a tool's preparation (meshing, influence factors), which
+        # cannot be interrupted; its cache files are written atomically, so the process
+        # leaves it behind instead of waiting for it (tens of seconds on a busy machine).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
 
 
 if __name__ == '__main__':
