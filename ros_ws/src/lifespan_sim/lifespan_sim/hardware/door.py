@@ -40,11 +40,10 @@ from lifespan_sim.door_opening import DoorOpeningConfig, ready_position
 from lifespan_sim.hardware.arm import RobotFault
 from lifespan_sim.hardware.envelope import EnvelopeError
 from lifespan_sim.hardware.perception import Intrinsics, marker_pose, Tracking
-from lifespan_sim.hardware.service import fault_reply, ResetReply
+from lifespan_sim.hardware.service import fault_reply, ResetReply, RobotTaskService
 from lifespan_sim.sim_service import step_problem, StepReply
 from lifespan_sim.tasks import DoorOpeningTask
 from lifespan_tools.atomic import atomic_write
-from lifespan_tools.history import LoadHistory
 import numpy as np
 
 
@@ -188,7 +187,7 @@ class HardwareDoorConfig:
             raise ValueError('shut_tolerance_rad in (0, 0.2) rad, max_lost_frames >= 0')
 
 
-class HardwareDoorService:
+class HardwareDoorService(RobotTaskService):
     """
     Door-Opening through a :class:`UrArm` and a camera (see the module docstring).
 
@@ -207,11 +206,6 @@ class HardwareDoorService:
         self._ready, self._steps = False, 0
         self.last_angles = (math.nan, math.nan)
         self.arm.envelope = self.arm.envelope.around(calibration.ready_pose[3:])
-
-    @property
-    def action_size(self) -> int:
-        """Length of a valid action."""
-        return self.task.action_size
 
     def _angles(self) -> Tuple[float, float]:
         """Return (handle, door); RobotFault (arm stopped) if the markers are lost."""
@@ -271,31 +265,7 @@ class HardwareDoorService:
         except (RobotFault, EnvelopeError) as exc:
             self._ready = False
             return fault_reply(exc)
-        self._steps += 1
-        out = self.task.outcome(obs, self._steps)
-        if out.success or out.truncated:
-            self._ready = False
-        return StepReply(True, '', [float(v) for v in obs], out.reward, out.success,
-                         out.truncated, out.success, LoadHistory.empty(),
-                         [float(v) for v in wrench], peak_force_n=motion.peak_force_n)
-
-    def clear_fault(self) -> Tuple[bool, str]:
-        """After the operator cleared a stop: bring the arm back; ``(ok, what/why)``."""
-        self._ready = False
-        try:
-            done = self.arm.clear_fault()
-        except RobotFault as exc:
-            return False, 'the fault is not cleared: %s' % exc
-        self.tracking = Tracking(self.config.max_lost_frames)
-        return True, 'the arm is ready (%s); call reset' % done
-
-    def joint_positions(self) -> np.ndarray:
-        """Return the arm's joint angles (rad)."""
-        return self.arm.joints()
-
-    def close(self) -> None:
-        """Stop the keep-alive and the arm (stopL, stopScript)."""
-        self.arm.close()
+        return self._reply(obs, wrench, motion)
 
 
 def dry_run_door(tool: str = 'tool1'):

@@ -96,7 +96,49 @@ def fault_reply(exc: BaseException) -> StepReply:
                      robot_fault=isinstance(exc, RobotFault), peak_force_n=peak)
 
 
-class HardwareService:
+class RobotTaskService:
+    """
+    What the hardware services share: a step's reply under the task's rules, recovery.
+
+    A subclass sets ``arm``, ``task``, ``config`` (with ``max_lost_frames``), ``tracking``,
+    ``_ready`` and ``_steps``.
+    """
+
+    @property
+    def action_size(self) -> int:
+        """Length of a valid action."""
+        return self.task.action_size
+
+    def _reply(self, obs, wrench, motion) -> StepReply:
+        """Count the step and reply with the task's reward, success and truncation."""
+        self._steps += 1
+        out = self.task.outcome(obs, self._steps)
+        if out.success or out.truncated:
+            self._ready = False
+        return StepReply(True, '', [float(v) for v in obs], out.reward, out.success,
+                         out.truncated, out.success, LoadHistory.empty(),
+                         [float(v) for v in wrench], peak_force_n=motion.peak_force_n)
+
+    def clear_fault(self) -> Tuple[bool, str]:
+        """After the operator cleared a stop: bring the arm back; ``(ok, what/why)``."""
+        self._ready = False
+        try:
+            done = self.arm.clear_fault()
+        except RobotFault as exc:
+            return False, 'the fault is not cleared: %s' % exc
+        self.tracking = Tracking(self.config.max_lost_frames)
+        return True, 'the arm is ready (%s); call reset' % done
+
+    def joint_positions(self) -> np.ndarray:
+        """Return the arm's joint angles (rad)."""
+        return self.arm.joints()
+
+    def close(self) -> None:
+        """Stop the keep-alive and the arm (stopL, stopScript)."""
+        self.arm.close()
+
+
+class HardwareService(RobotTaskService):
     """
     Object-Moving through a :class:`UrArm` and a camera (see the module docstring).
 
@@ -113,11 +155,6 @@ class HardwareService:
         self._ready, self._steps = False, 0
         self.tracking = Tracking(config.max_lost_frames)
         self.arm.envelope = self.arm.envelope.around(config.tool_rotvec)
-
-    @property
-    def action_size(self) -> int:
-        """Length of a valid action."""
-        return self.task.action_size
 
     def _pose(self, xy, z) -> list:
         return [float(xy[0]), float(xy[1]), float(z)] + [float(v) for v in self.config.tool_rotvec]
@@ -178,28 +215,4 @@ class HardwareService:
         except (RobotFault, EnvelopeError) as exc:
             self._ready = False
             return fault_reply(exc)
-        self._steps += 1
-        out = self.task.outcome(obs, self._steps)
-        if out.success or out.truncated:
-            self._ready = False
-        return StepReply(True, '', [float(v) for v in obs], out.reward, out.success,
-                         out.truncated, out.success, LoadHistory.empty(),
-                         [float(v) for v in wrench], peak_force_n=motion.peak_force_n)
-
-    def clear_fault(self) -> Tuple[bool, str]:
-        """After the operator cleared a stop: bring the arm back; ``(ok, what/why)``."""
-        self._ready = False
-        try:
-            done = self.arm.clear_fault()
-        except RobotFault as exc:
-            return False, 'the fault is not cleared: %s' % exc
-        self.tracking = Tracking(self.config.max_lost_frames)
-        return True, 'the arm is ready (%s); call reset' % done
-
-    def joint_positions(self) -> np.ndarray:
-        """Return the arm's joint angles (rad)."""
-        return self.arm.joints()
-
-    def close(self) -> None:
-        """Stop the keep-alive and the arm (stopL, stopScript)."""
-        self.arm.close()
+        return self._reply(obs, wrench, motion)
