@@ -26,9 +26,20 @@ EXIT_CODE = 3
 
 def spin_until_shutdown(spin_once: Callable[[float], None], context_ok: Callable[[], bool],
                         period_s: float = 0.25) -> None:
-    """Call ``spin_once(period_s)`` while ``context_ok()``."""
+    """
+    Call ``spin_once(period_s)`` while ``context_ok()``.
+
+    A signal can shut the context down while ``spin_once`` is inside rcl (rclpy then raises
+    an RCLError about an invalid guard condition, not ExternalShutdownException): an error
+    raised once the context is down is that shutdown, and ends the loop quietly.
+    """
     while context_ok():
-        spin_once(period_s)
+        try:
+            spin_once(period_s)
+        except Exception:  # noqa: B902 - rclpy's errors; re-raised unless it is the shutdown
+            if context_ok():
+                raise
+            return
 
 
 def exit_deadline(context_ok: Callable[[], bool], seconds: float = 15.0,
