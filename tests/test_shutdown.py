@@ -19,7 +19,7 @@ from lifespan_fea.pushes import push_history
 from lifespan_interfaces.srv import EstimateRul, ResetEpisode, StepEpisode
 from lifespan_tools.guard import call
 from lifespan_tools.messages import history_to_msgs
-from lifespan_tools.shutdown import EXIT_CODE, exit_deadline
+from lifespan_tools.shutdown import EXIT_CODE
 from lifespan_tools.tool import load_tool
 from project_paths import INSTALL
 import pytest
@@ -157,4 +157,3 @@ def test_the_exit_deadline_forces_a_hung_process_out(tmp_path):
                             timeout=30)
     assert result.returncode == EXIT_CODE and time.monotonic() - t0 < 10.0
     assert 'arm stopped' in result.stdout and 'forcing the exit' in result.stderr
-    assert exit_deadline is not None

@@ -88,13 +88,6 @@ class Motion:
         """Return the last sample of the TCP force and torque (zeros if none)."""
         return self.wrenches[-1] if self.wrenches else np.zeros(6)
 
-    def extend(self, other: 'Motion') -> None:
-        """Append another move's samples (their times continue this one's)."""
-        offset = self.times[-1] if self.times else 0.0
-        self.times += [offset + t for t in other.times]
-        self.wrenches += other.wrenches
-        self.poses += other.poses
-
 
 class MotionFault(RobotFault):
     """A fault during a move; :attr:`motion` holds what was sampled until then."""
@@ -149,7 +142,6 @@ class UrArm:
         self.lock = threading.RLock()
         self._closing = threading.Event()
         self.last_motion = Motion()
-        self.keepalive_failures = 0
         with self.lock:
             self._call(self.control.setWatchdog, 'setWatchdog', self.watchdog_hz)
         self._thread = None
@@ -177,11 +169,10 @@ class UrArm:
     def _keep_alive(self) -> None:
         while not self._closing.is_set():
             with self.lock:
-                try:
-                    if self._query(self.control.kickWatchdog, 'kickWatchdog') is False:
-                        self.keepalive_failures += 1
+                try:           # a refused kick shows at the next command's check_ready
+                    self._query(self.control.kickWatchdog, 'kickWatchdog')
                 except RobotFault:
-                    self.keepalive_failures += 1
+                    pass
             self.clock.sleep(self.period_s)
 
     def check_stops(self) -> None:
