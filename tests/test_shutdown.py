@@ -157,3 +157,43 @@ def test_the_exit_deadline_forces_a_hung_process_out(tmp_path):
                             timeout=30)
     assert result.returncode == EXIT_CODE and time.monotonic() - t0 < 10.0
     assert 'arm stopped' in result.stdout and 'forcing the exit' in result.stderr
+
+
+@pytest.mark.parametrize('context_first', [False, True], ids=['close', 'shutdown_then_close'])
+def test_learner_spin_thread_is_joined_before_exit(context_first):
+    """
+    The worker nodes' spin thread serves while up and is gone after ``close()``.
+
+    A spin thread left inside rclpy's C++ code at interpreter exit aborts the process
+    (exit -6, "terminate called without an active exception"): ``close()`` must join it,
+    whether the context is still up (the trial runner) or already shut down by a signal.
+    """
+    import rclpy
+    from lifespan_policy.learner_node import spin_in_thread
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import Trigger
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN + 1)
+    node = rclpy.create_node('spin_owner', context=context)
+    node.create_service(Trigger, 'ping', lambda req, res: setattr(res, 'success', True) or res)
+    caller = rclpy.create_node('spin_caller', context=context)
+    spinner = spin_in_thread(node)
+    try:
+        ping = caller.create_client(Trigger, 'ping')
+        assert ping.wait_for_service(timeout_sec=10.0)
+        future = ping.call_async(Trigger.Request())
+        own = SingleThreadedExecutor(context=context)     # the caller's side only
+        own.add_node(caller)
+        own.spin_until_future_complete(future, timeout_sec=10.0)
+        own.shutdown()
+        assert future.done() and future.result().success
+        if context_first:
+            context.try_shutdown()
+        spinner.close(timeout_s=5.0)
+        assert not spinner._thread.is_alive()
+    finally:
+        spinner.close(timeout_s=1.0)
+        caller.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

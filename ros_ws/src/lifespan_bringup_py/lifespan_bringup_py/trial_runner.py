@@ -154,7 +154,7 @@ def main(argv=None) -> int:
     config = state.get('config') or {}
     rclpy.init()
     node = Node('trial_runner')
-    executor = spin_in_thread(node)
+    spinner = spin_in_thread(node)
     try:
         p = {'task': config.get('task', 'object_moving'), 'tool': config.get('tool', 'tool1'),
              'reset_service': 'reset', 'step_service': 'step', 'rul_service': 'estimate_rul',
@@ -189,7 +189,7 @@ def main(argv=None) -> int:
         print('lifespan-trial: %s' % exc, file=sys.stderr)
         return 2
     finally:
-        executor.shutdown()
+        spinner.close()
         node.destroy_node()
         rclpy.try_shutdown()
     print(result)

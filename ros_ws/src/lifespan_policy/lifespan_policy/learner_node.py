@@ -29,7 +29,7 @@ from lifespan_policy.train import METHODS, TASK_MEASURES, TASKS, TrainConfig
 from lifespan_policy.wrappers import LifespanInfo
 from lifespan_tools.guard import call
 from lifespan_tools.messages import history_from_msgs, history_to_msgs
-from lifespan_tools.shutdown import exit_deadline
+from lifespan_tools.shutdown import exit_deadline, spin_until_shutdown
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
@@ -219,28 +219,47 @@ class LearnerNode(Node):
         return sac, rows
 
 
-def spin_in_thread(node: Node):
-    """Spin ``node`` on a SingleThreadedExecutor in a daemon thread; return the executor."""
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
+class ThreadedSpin:
+    """
+    Spin a node on a SingleThreadedExecutor in a thread until :meth:`close`.
 
-    def spin():
-        try:
-            executor.spin()
-        except ExternalShutdownException:   # SIGINT / SIGTERM: the main thread ends the run
-            pass
-    threading.Thread(target=spin, daemon=True).start()
-    return executor
+    The thread is joined before the process ends: a daemon thread left inside rclpy's C++
+    code while Python finalises is ended by ``pthread_exit`` through a ``noexcept`` frame,
+    and the process aborts ("terminate called without an active exception", exit -6).
+    """
+
+    def __init__(self, node: Node, period_s: float = 0.1):
+        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor.add_node(node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, args=(node.context, period_s),
+                                        name='spin', daemon=True)
+        self._thread.start()
+
+    def _spin(self, context, period_s: float) -> None:
+        spin_until_shutdown(lambda t: self.executor.spin_once(timeout_sec=t),
+                            lambda: context.ok() and not self._stop.is_set(), period_s)
+
+    def close(self, timeout_s: float = 10.0) -> None:
+        """Stop the thread, join it (up to ``timeout_s``) and shut the executor down."""
+        self._stop.set()
+        self._thread.join(timeout_s)
+        self.executor.shutdown()
+
+
+def spin_in_thread(node: Node) -> ThreadedSpin:
+    """Spin ``node`` in a thread (see :class:`ThreadedSpin`); ``close()`` it when done."""
+    return ThreadedSpin(node)
 
 
 def run_node(node_cls, work, args=None) -> int:
     """Create a node, spin it in a thread, run ``work(node)`` here; return an exit code."""
     rclpy.init(args=args)
     exit_deadline(rclpy.ok, name=node_cls.__name__)
-    node, executor, rc = None, None, 0
+    node, spinner, rc = None, None, 0
     try:
         node = node_cls()
-        executor = spin_in_thread(node)
+        spinner = spin_in_thread(node)
         work(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         rc = 0                              # shut down on request (SIGINT / SIGTERM)
@@ -251,8 +270,8 @@ def run_node(node_cls, work, args=None) -> int:
             print('%s: %s' % (node_cls.__name__, exc), file=sys.stderr)
             rc = 2
     finally:
-        if executor is not None:
-            executor.shutdown()
+        if spinner is not None:
+            spinner.close()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
