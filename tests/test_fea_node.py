@@ -148,3 +148,24 @@ def test_record_execution_accumulates(graph, reference, tmp_path):
     assert (tmp_path / 'ledger.json').exists()
     other = graph.call(graph.record, RecordExecution.Request(tool='tool2', history=msgs))
     assert not other.success and 'ledger belongs to' in other.message
+
+
+def test_flat_history_gives_the_same_answer_and_bad_flat_input_is_refused(graph, reference):
+    from lifespan_tools.messages import set_history
+    history, expected = reference
+    request = EstimateRul.Request(tool='tool1')
+    set_history(request, 'history', history, nested=False)
+    reply = graph.call(graph.estimate, request)
+    assert reply.success, reply.message
+    assert reply.rul == pytest.approx(expected.rul, rel=1e-12)
+    assert np.allclose(reply.element_damage, expected.element_damage, rtol=1e-12, atol=0)
+    bad = EstimateRul.Request(tool='tool1', history_time=request.history_time,
+                              history_sample=request.history_sample,
+                              history_point_force=request.history_point_force[:7])
+    reply = graph.call(graph.estimate, bad)
+    assert not reply.success and '6 per contact' in reply.message
+    record = RecordExecution.Request(tool='tool1')
+    set_history(record, 'history', history, nested=False)
+    reply = graph.call(graph.record, record)
+    assert reply.success, reply.message
+    assert reply.accumulated_damage == pytest.approx(expected.max_damage, rel=1e-9)

@@ -8,6 +8,8 @@ from lifespan_interfaces.msg import LoadSamples
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.scripted import DOOR_STRATEGIES
 from lifespan_sim.sim_node import SimNode
+from lifespan_tools.messages import get_history, history_from_msgs
+import numpy as np
 from project_paths import INSTALL
 import pytest
 from rclpy.parameter import Parameter
@@ -119,3 +121,22 @@ def test_the_shipped_params_file_keeps_each_task_s_control_period(ros_context, t
         assert node.task == task and node.env.config.control_period_s == period
     finally:
         node.destroy_node()
+
+
+def test_flat_loads_reply_carries_the_same_loads_as_the_nested_one(graph):
+    call, reset, step, seen = graph
+    replies = {}
+    for flat in (False, True):
+        call(reset, ResetEpisode.Request(seed=5))
+        replies[flat] = [call(step, StepEpisode.Request(action=[1.0, 0.0], flat_loads=flat))
+                         for _ in range(3)]
+    for nested, flat in zip(replies[False], replies[True]):
+        assert nested.success and flat.success, (nested.message, flat.message)
+        assert len(flat.loads) == 0 and len(flat.loads_time) == 60
+        a = history_from_msgs(nested.loads, min_samples=0)
+        b = get_history(flat, 'loads', min_samples=0)
+        for field in ('time', 'sample', 'point', 'force'):
+            assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert sum(len(s.loads) for r in replies[False] for s in r.loads) > 0
+    # the topic still carries LoadSample[] for a listener
+    assert seen['loads'] and len(seen['loads'][-1].samples) == 60

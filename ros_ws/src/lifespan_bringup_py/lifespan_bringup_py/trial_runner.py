@@ -71,12 +71,12 @@ def recorder(client, tool: str, timeout_s: float = 60.0):
     """Return record(history, execution_id) -> ledger figures over ~/record_execution."""
     from lifespan_interfaces.srv import RecordExecution
     from lifespan_tools.guard import call
-    from lifespan_tools.messages import history_to_msgs
+    from lifespan_tools.messages import set_history
 
     def record(history, execution_id: int = 0):
-        reply = call(client, RecordExecution.Request(
-            tool=tool, history=history_to_msgs(history), execution_id=int(execution_id)),
-            timeout_s)
+        request = RecordExecution.Request(tool=tool, execution_id=int(execution_id))
+        set_history(request, 'history', history, nested=False)
+        reply = call(client, request, timeout_s)
         if not reply.success:
             return {'ledger_error': reply.message}
         return {'ledger_executions': int(reply.executions), 'episode_rul': reply.episode_rul,

@@ -17,7 +17,7 @@ from lifespan_fea.service import FeaServiceConfig, PARAMETER_RANGES, RulService
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.history import HistoryError
-from lifespan_tools.messages import history_from_msgs
+from lifespan_tools.messages import get_history
 from lifespan_tools.shutdown import exit_deadline, serve
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -115,7 +115,7 @@ class FeaNode(Node):
     def _history(request, response, min_samples: int = 2):
         """Parse the request's history, or fill a failed response and return None."""
         try:
-            return history_from_msgs(request.history, min_samples=min_samples)
+            return get_history(request, 'history', min_samples=min_samples)
         except HistoryError as exc:
             response.success, response.message = False, str(exc)
             return None

@@ -28,7 +28,7 @@ from lifespan_policy.graph_env import GraphTaskEnv, StepResult, TransportError
 from lifespan_policy.train import METHODS, TASK_MEASURES, TASKS, TrainConfig
 from lifespan_policy.wrappers import LifespanInfo
 from lifespan_tools.guard import call
-from lifespan_tools.messages import history_from_msgs, history_to_msgs
+from lifespan_tools.messages import get_history, set_history
 from lifespan_tools.shutdown import exit_deadline, spin_until_shutdown
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -138,13 +138,13 @@ class RosTransport:
         return np.asarray(reply.observation, dtype=float)
 
     def step(self, action) -> StepResult:
-        reply = self._call(self.step_client,
-                           StepEpisode.Request(action=[float(a) for a in action]), 0)
+        request = StepEpisode.Request(action=[float(a) for a in action], flat_loads=True)
+        reply = self._call(self.step_client, request, 0)
         if not reply.success:
             raise TransportError('step refused: %s' % reply.message, reply.robot_fault)
         f, t = reply.ee_wrench.force, reply.ee_wrench.torque
         try:            # a step may record no loads (hardware_node has no contact sensing)
-            loads = history_from_msgs(reply.loads, min_samples=0)
+            loads = get_history(reply, 'loads', min_samples=0)
         except ValueError as exc:
             raise TransportError('the step reply has malformed loads: %s' % exc) from exc
         return StepResult(np.asarray(reply.observation, dtype=float), float(reply.task_reward),
@@ -155,7 +155,8 @@ class RosTransport:
 
     def estimate_rul(self, history) -> float:
         """Return the RUL; ValueError (refused, or no reply after the retries)."""
-        request = EstimateRul.Request(tool=self.tool, history=history_to_msgs(history))
+        request = EstimateRul.Request(tool=self.tool)
+        set_history(request, 'history', history, nested=False)
         try:
             reply = self._call(self.rul_client, request, self.retries)
         except TransportError as exc:

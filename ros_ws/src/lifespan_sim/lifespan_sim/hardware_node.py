@@ -168,7 +168,7 @@ class HardwareNode(Node):
             response.success, response.message = False, self.why
             return response
         reply = self.service.step(list(request.action))
-        if not fill_step_response(reply, response):
+        if not fill_step_response(reply, response, bool(request.flat_loads)):
             self.get_logger().error(reply.message)
             return response
         stamp = self.get_clock().now().to_msg()

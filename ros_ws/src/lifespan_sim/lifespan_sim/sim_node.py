@@ -19,7 +19,7 @@ from lifespan_sim.sim_service import SimService
 from lifespan_sim.tasks import task_entry, TASK_RULES
 from lifespan_sim.ur5e import JOINTS
 from lifespan_tools.guard import CallbackGuard
-from lifespan_tools.messages import history_to_msgs
+from lifespan_tools.messages import history_to_msgs, set_history
 from lifespan_tools.shutdown import exit_deadline, serve
 from lifespan_tools.tool import load_tool
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -54,8 +54,13 @@ STATE_TOPICS = {'object_moving': (PoseStamped, '~/object_pose', object_pose),
                 'door_opening': (JointState, '~/door_state', door_state)}
 
 
-def fill_step_response(reply, response) -> bool:
-    """Copy a :class:`~lifespan_sim.sim_service.StepReply` into a StepEpisode response."""
+def fill_step_response(reply, response, flat_loads: bool = False) -> bool:
+    """
+    Copy a :class:`~lifespan_sim.sim_service.StepReply` into a StepEpisode response.
+
+    The loads go in the flat ``loads_*`` fields, and in ``loads`` too unless ``flat_loads``
+    (the request's choice).
+    """
     response.success, response.message = bool(reply.success), str(reply.message)
     response.robot_fault = bool(reply.robot_fault)
     response.peak_force_n = float(reply.peak_force_n)
@@ -66,7 +71,7 @@ def fill_step_response(reply, response) -> bool:
     response.terminated = bool(reply.terminated)
     response.truncated = bool(reply.truncated)
     response.task_success = bool(reply.task_success)
-    response.loads = history_to_msgs(reply.loads)
+    set_history(response, 'loads', reply.loads, nested=not flat_loads)
     w = [float(v) for v in reply.wrench]
     response.ee_wrench = Wrench(force=Vector3(x=w[0], y=w[1], z=w[2]),
                                 torque=Vector3(x=w[3], y=w[4], z=w[5]))
@@ -216,31 +221,36 @@ class SimNode(Node):
 
     def _on_step(self, request, response):
         reply = self.sim.step(list(request.action))
-        if not fill_step_response(reply, response):
+        if not fill_step_response(reply, response, bool(request.flat_loads)):
             return response
         try:
-            self._publish(response)
+            self._publish(response, reply.loads)
         except Exception as exc:  # noqa: B902 - the step happened: its reply must go out
             response.message = 'the step succeeded, publishing its topics failed: %s' \
                 % self.guard.report('publish', exc)
         return response
 
-    def _publish(self, response) -> None:
+    def _publish(self, response, history) -> None:
+        """Publish the step's topics, each only when someone listens (0.4 ms a step)."""
         stamp = self.get_clock().now().to_msg()
-        ws = WrenchStamped(wrench=response.ee_wrench)
-        ws.header.stamp, ws.header.frame_id = stamp, 'flange'
-        self.wrench_pub.publish(ws)
+        if self.wrench_pub.get_subscription_count():
+            ws = WrenchStamped(wrench=response.ee_wrench)
+            ws.header.stamp, ws.header.frame_id = stamp, 'flange'
+            self.wrench_pub.publish(ws)
         env = self.env
-        js = JointState(name=list(JOINTS),
-                        position=[float(q) for q in env.robot.joint_positions()])
-        js.header.stamp = stamp
-        self.joint_pub.publish(js)
-        state = self._state_msg(env)
-        state.header.stamp = stamp
-        self.state_pub.publish(state)
-        loads = LoadSamples(samples=response.loads)
-        loads.header.stamp, loads.header.frame_id = stamp, 'tool'
-        self.loads_pub.publish(loads)
+        if self.joint_pub.get_subscription_count():
+            js = JointState(name=list(JOINTS),
+                            position=[float(q) for q in env.robot.joint_positions()])
+            js.header.stamp = stamp
+            self.joint_pub.publish(js)
+        if self.state_pub.get_subscription_count():
+            state = self._state_msg(env)
+            state.header.stamp = stamp
+            self.state_pub.publish(state)
+        if self.loads_pub.get_subscription_count():
+            loads = LoadSamples(samples=response.loads or history_to_msgs(history))
+            loads.header.stamp, loads.header.frame_id = stamp, 'tool'
+            self.loads_pub.publish(loads)
 
     def destroy_node(self):
         """Close the simulator, then destroy the node."""
