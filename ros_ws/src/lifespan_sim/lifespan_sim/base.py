@@ -171,6 +171,7 @@ class ToolTaskEnv(gym.Env):
         """
         n_way = len(waypoints) - 1
         recorder, wrenches = self.robot.recorder(), []
+        step_simulation = self.client.stepSimulation
         for k in range(substeps):
             f = (k + 1) / substeps
             if self.smooth_moves:
@@ -180,7 +181,7 @@ class ToolTaskEnv(gym.Env):
             self.robot.hold(waypoints[i] + (pos - i) * (waypoints[i + 1] - waypoints[i]))
             if before_substep is not None:
                 before_substep()
-            self.client.stepSimulation()
+            step_simulation()
             self._time += self._dt
             self.robot.record_contacts(recorder, self._time)
             wrenches.append(self.robot.flange_wrench())

@@ -40,9 +40,9 @@ class ContactRecorder:
     """
     Collects the tool's contacts substep by substep; converts them in one batch.
 
-    Per substep only the raw pybullet rows and the tool pose are kept; the change to the
-    tool frame and the snapping onto the outline run once per control period (they cost
-    more than the physics step when done per substep).
+    Per substep only the raw pybullet rows (and, when there are any, the tool pose) are
+    kept; the change to the tool frame and the snapping onto the outline run once per
+    control period (they cost more than the physics step when done per substep).
 
     :param tool_links: pybullet link indices of the tool.
     :param solid: the tool's shapely polygon, for :func:`snap_to_outline` (or None).
@@ -53,12 +53,18 @@ class ContactRecorder:
         self.solid = solid
         self._times, self._poses, self._rows = [], [], []
 
-    def add(self, time: float, tool_position: Sequence[float], tool_rotation: np.ndarray,
-            contact_points: Iterable[tuple]) -> None:
-        """Record one substep's ``getContactPoints(bodyA=robot)`` results."""
+    def add(self, time: float, tool_pose, contact_points: Iterable[tuple]) -> None:
+        """
+        Record one substep's ``getContactPoints(bodyA=robot)`` results.
+
+        :param tool_pose: ``(position (3,), rotation (3, 3))`` of the tool frame in the
+            world, or a function returning it, called only when the tool has a contact.
+        """
+        rows = _force_rows(contact_points, self.links)
         self._times.append(time)
-        self._poses.append((tool_position, tool_rotation))
-        self._rows.append(_force_rows(contact_points, self.links))
+        self._rows.append(rows)
+        if rows:
+            self._poses.append(tool_pose() if callable(tool_pose) else tool_pose)
 
     def history(self) -> LoadHistory:
         """Return the recorded substeps (one sample each, tool frame), then clear them."""
@@ -66,7 +72,7 @@ class ContactRecorder:
         points = forces = np.zeros((0, 3))
         if sum(counts):
             rows = np.array([row for r in self._rows for row in r], dtype=float)
-            which = np.repeat(np.arange(len(counts)), counts)
+            which = np.repeat(np.arange(len(self._poses)), [c for c in counts if c])
             pos = np.array([p for p, _ in self._poses], dtype=float)[which]
             rot = np.array([r for _, r in self._poses], dtype=float)[which]
             # Row vector times R: world -> tool frame for each contact.

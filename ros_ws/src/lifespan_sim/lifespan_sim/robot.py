@@ -14,10 +14,12 @@ from typing import Optional, Sequence, Tuple
 
 from lifespan_sim.contacts import ContactRecorder
 from lifespan_sim.tool_body import tool_links
-from lifespan_sim.ur5e import EFFORT_NM, JOINTS, solve_ik, urdf as ur5e_urdf
+from lifespan_sim.ur5e import EFFORT_NM, JOINTS, nearest_ik, urdf as ur5e_urdf
 from lifespan_tools.tool import Tool
 import numpy as np
 
+#: The joint motors' torque limits and gains (UR's torques), the same at every substep.
+_EFFORT, _KP, _KD = list(EFFORT_NM), [0.3] * 6, [1.0] * 6
 # Flange pointing down (z = -world z), tool +y along world +x: columns are the tool axes.
 DOWN_FORWARD = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
@@ -85,6 +87,10 @@ class UR5eWithTool:
         self.mount_link = names.index('tool_mount_joint')
         self.tool_links = [names.index('tool_body_joint')]
         client.enableJointForceTorqueSensor(self.body, self.ft_joint, True)
+        # The per-substep calls, looked up once (BulletClient wraps each attribute access).
+        self._contact_points = client.getContactPoints
+        self._joint_state = client.getJointState
+        self._motors = client.setJointMotorControlArray
         lower = [client.getJointInfo(self.body, j)[8] for j in self.joints]
         upper = [client.getJointInfo(self.body, j)[9] for j in self.joints]
         self._limits = (np.array(lower), np.array(upper))
@@ -102,9 +108,9 @@ class UR5eWithTool:
 
     def hold(self, q: Sequence[float]) -> None:
         """Position-control the joints to ``q`` with UR's torque limits."""
-        self.client.setJointMotorControlArray(
-            self.body, self.joints, self.client.POSITION_CONTROL, targetPositions=list(q),
-            forces=list(EFFORT_NM), positionGains=[0.3] * 6, velocityGains=[1.0] * 6)
+        self._motors(self.body, self.joints, self.client.POSITION_CONTROL,
+                     targetPositions=list(q), forces=_EFFORT, positionGains=_KP,
+                     velocityGains=_KD)
 
     def joint_positions(self) -> np.ndarray:
         """Return the current joint angles, rad."""
@@ -115,16 +121,17 @@ class UR5eWithTool:
         """
         Solve for joint angles that put the tool frame at ``position``, ``rotation``.
 
-        Newton's method on the DH model from ``rest`` (the nearby previous configuration)
-        first; pybullet's solver (with ``rest`` as its rest pose) if that does not converge
-        or leaves the joint limits.
+        The closed-form solution nearest ``rest`` (the previous configuration) first
+        (:func:`~lifespan_sim.ur5e.nearest_ik`, exact to 1e-11 m, 0.2 ms); pybullet's solver
+        (with ``rest`` as its rest pose) if none lies within the joint limits and 0.5 rad
+        of ``rest`` (e.g. the ready pose from a far rest pose, or a target out of reach).
         """
         if rest is not None:
             target = np.eye(4)
             target[:3, :3] = rotation
             target[:3, 3] = np.asarray(position, dtype=float) - self.base_position
-            q, converged = solve_ik(target, rest, self._tip)
-            if converged and np.all(q >= self._limits[0]) and np.all(q <= self._limits[1]):
+            q = nearest_ik(target, rest, self._tip, self._limits)
+            if q is not None:
                 return q
         kwargs = {}
         if rest is not None:
@@ -146,10 +153,8 @@ class UR5eWithTool:
 
     def record_contacts(self, recorder: ContactRecorder, time: float) -> None:
         """Add every contact on the tool now to ``recorder`` (see :meth:`recorder`)."""
-        position, rotation = self.tool_pose()
-        recorder.add(time, position, rotation,
-                     [c for c in self.client.getContactPoints(bodyA=self.body)
-                      if c[2] != self.body])
+        recorder.add(time, self.tool_pose,
+                     [c for c in self._contact_points(bodyA=self.body) if c[2] != self.body])
 
     def recorder(self) -> ContactRecorder:
         """Return a recorder of this tool's contacts (points snapped onto its outline)."""
@@ -157,7 +162,7 @@ class UR5eWithTool:
 
     def flange_wrench(self) -> np.ndarray:
         """Return the reaction wrench (fx, fy, fz, mx, my, mz) at the flange joint (raw)."""
-        return np.array(self.client.getJointState(self.body, self.ft_joint)[2])
+        return np.array(self._joint_state(self.body, self.ft_joint)[2])
 
     def close(self) -> None:
         """Remove the temporary URDF and meshes."""

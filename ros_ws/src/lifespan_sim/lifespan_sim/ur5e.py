@@ -11,7 +11,7 @@ between ``wrist_3_link`` and ``flange`` carries the force/torque sensor.
 """
 
 import math
-from typing import List, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -143,6 +143,101 @@ def _rotation_error(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
         axis = np.sqrt(np.maximum(np.diag(e) + 1.0, 0.0) / 2.0)
         return axis * angle
     return vee * (angle / math.sin(angle))
+
+
+def _inverse(t: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = t[:3, :3].T
+    out[:3, 3] = -t[:3, :3].T @ t[:3, 3]
+    return out
+
+
+def _turn(a: float) -> float:
+    """Return ``a`` wrapped into [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _solutions(t: np.ndarray, rest: Optional[np.ndarray], max_move: float):
+    """
+    Yield the closed-form solutions of flange pose ``t``, nearest branches first.
+
+    With ``rest``, each branch pair is tried in order of its joint's distance to ``rest``
+    and a branch whose joint is more than ``max_move`` away (in whole turns) is skipped,
+    so following a path usually costs one branch per level.
+    """
+    def ordered(values, j):
+        if rest is None:
+            return values
+        near = sorted(values, key=lambda v: abs(_turn(v - rest[j])))
+        return [v for v in near if abs(_turn(v - rest[j])) <= max_move]
+
+    d4, d6, a2, a3 = D[3], D[5], A[1], A[2]
+    wrist = t[:3, 3] - d6 * t[:3, 2]
+    reach = math.hypot(wrist[0], wrist[1])
+    if reach < abs(d4):
+        return
+    phi1, phi2 = math.atan2(wrist[1], wrist[0]), math.acos(d4 / reach)
+    x0, y0 = t[0, :3], t[1, :3]             # the base's x and y axes in the flange frame
+    for q1 in ordered([phi1 + phi2 + math.pi / 2, phi1 - phi2 + math.pi / 2], 0):
+        c1, s1 = math.cos(q1), math.sin(q1)
+        c5 = (t[0, 3] * s1 - t[1, 3] * c1 - d4) / d6
+        if abs(c5) > 1.0 + 1e-12:
+            continue
+        acos5 = math.acos(max(-1.0, min(1.0, c5)))
+        for q5 in ordered([acos5, -acos5], 4):
+            s5 = math.sin(q5)
+            q6 = 0.0
+            if abs(s5) >= 1e-12:
+                q6 = math.atan2((-x0[1] * s1 + y0[1] * c1) / s5, (x0[0] * s1 - y0[0] * c1) / s5)
+            if rest is not None and abs(_turn(q6 - rest[5])) > max_move:
+                continue
+            t14 = _inverse(dh_matrix(0, q1)) @ t @ _inverse(dh_matrix(4, q5) @ dh_matrix(5, q6))
+            x, y = t14[0, 3], t14[1, 3]
+            c3 = (x * x + y * y - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
+            if abs(c3) > 1.0 + 1e-12:
+                continue
+            phi = math.atan2(t14[1, 0], t14[0, 0])     # q2 + q3 + q4
+            acos3 = math.acos(max(-1.0, min(1.0, c3)))
+            for q3 in ordered([acos3, -acos3], 2):
+                q2 = math.atan2(y, x) - math.atan2(a3 * math.sin(q3), a2 + a3 * math.cos(q3))
+                yield (q1, q2, q3, phi - q2 - q3, q5, q6)
+
+
+def analytic_ik(target: np.ndarray, tip: np.ndarray = np.eye(4)) -> np.ndarray:
+    """
+    Every closed-form inverse kinematics solution of the DH chain (up to 8 rows of 6).
+
+    The UR geometry's closed form (Hawkins, "Analytic inverse kinematics for the Universal
+    Robots UR-5/UR-10 arms", 2013): the wrist centre fixes q1 (two branches), the flange's
+    offset q5 (two), the flange axes q6, and the planar 2-link arm q2, q3 (two) and q4.
+    Angles are in (-pi, pi] except q4 (any); an unreachable ``target`` gives no rows. At a
+    wrist singularity (sin q5 = 0) q6 is set to 0: the chain then has a free rotation.
+    """
+    return np.array(list(_solutions(target @ _inverse(tip), None, math.inf))).reshape(-1, 6)
+
+
+def nearest_ik(target: np.ndarray, rest: Sequence[float], tip: np.ndarray = np.eye(4),
+               limits: Optional[Tuple[np.ndarray, np.ndarray]] = None,
+               max_move_rad: float = 0.5) -> Optional[np.ndarray]:
+    """
+    Return the closed-form solution nearest to ``rest`` (joint by joint, turns unwrapped).
+
+    The branches are searched nearest first (see :func:`_solutions`); each solution's
+    angles are moved by whole turns to lie nearest ``rest``, then into ``limits`` (default:
+    UR's, :data:`LIMIT_RAD`) where a turn allows, and the first with every joint within
+    ``max_move_rad`` of ``rest`` is returned. None when there is none: like
+    :func:`solve_ik`, this follows a path from a nearby configuration, and leaves a far
+    one (another branch, e.g. at a reset) or an unreachable target to the caller.
+    """
+    rest = np.asarray(rest, dtype=float)
+    low, high = limits if limits is not None else (-np.asarray(LIMIT_RAD),
+                                                   np.asarray(LIMIT_RAD))
+    for q in _solutions(target @ _inverse(tip), rest, max_move_rad):
+        q = rest + (np.asarray(q) - rest + math.pi) % (2.0 * math.pi) - math.pi
+        q = np.where(q > high, q - 2.0 * math.pi, np.where(q < low, q + 2.0 * math.pi, q))
+        if np.all(q <= high) and np.all(q >= low) and np.max(np.abs(q - rest)) <= max_move_rad:
+            return q
+    return None
 
 
 def solve_ik(target: np.ndarray, q_start: Sequence[float], tip: np.ndarray = np.eye(4),

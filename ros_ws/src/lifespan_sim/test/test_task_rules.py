@@ -4,6 +4,10 @@ One Task for sim and robot: the envs' episodes are those recorded before the rul
 ``data/reference_episodes.json`` holds three episodes per task recorded with the envs as
 they were before :mod:`lifespan_sim.tasks` took over their reward, success and
 truncation (same seeds, same action stream); today's envs must give them bit for bit.
+Re-recorded once since, for a deliberate physics-side change: the closed-form inverse
+kinematics (:func:`lifespan_sim.ur5e.nearest_ik`) replaced the Newton iterations, whose
+answers it matches to 2e-7 rad; against the old recording the episodes kept their lengths
+and flags, observations within 3.5e-4 and rewards within 1.1e-4.
 """
 
 import json
