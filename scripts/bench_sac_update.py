@@ -21,8 +21,8 @@ import sys
 import time
 
 import gymnasium as gym
-import lifespan_sim  # noqa: F401  (registers the envs)
 from lifespan_policy.train import make_sac, TrainConfig
+import lifespan_sim  # noqa: F401  (registers the envs)
 import numpy as np
 from stable_baselines3 import SAC
 from stable_baselines3.common.logger import configure
@@ -61,8 +61,8 @@ class PlainSac:
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=3e-4)
         self.target_entropy = -float(sac.action_space.shape[0])
         self.data, self.batch_size, self.tau, self.gamma = data, batch_size, tau, gamma
-        self.params = [p for p in self.critic.parameters()]
-        self.target_params = [p for p in self.target.parameters()]
+        self.params = list(self.critic.parameters())
+        self.target_params = list(self.target.parameters())
 
     def update(self):
         obs, act, nxt, rew, done = self.data
