@@ -56,10 +56,16 @@ class DamageConfig:
 
 
 def cycles_to_failure(stress_range_pa: np.ndarray, material: Material) -> np.ndarray:
-    """Basquin: N = a * r^(-b) (inf for a zero range)."""
+    """
+    Basquin: N = a * r^(-b) (inf for a zero range).
+
+    Evaluated in logs, N = exp(ln a - b ln r), so a large exponent (b = 8, a = 1e62) neither
+    overflows in r^b nor loses digits; N beyond the float range is inf (a damage below
+    1e-308 per cycle).
+    """
     r = np.asarray(stress_range_pa, dtype=float)
-    with np.errstate(divide='ignore'):
-        return material.basquin_a * r ** (-material.basquin_b)
+    with np.errstate(divide='ignore', over='ignore'):
+        return np.exp(math.log(material.basquin_a) - material.basquin_b * np.log(r))
 
 
 def cycle_damage(ranges: np.ndarray, means: np.ndarray, counts: np.ndarray,
@@ -72,10 +78,7 @@ def cycle_damage(ranges: np.ndarray, means: np.ndarray, counts: np.ndarray,
             r = np.where(ratio < 1.0, r / (1.0 - np.minimum(ratio, 1.0)), math.inf)
     limit = _endurance(material, config)
     r = np.where(r > limit, r, 0.0)
-    # n / N = n r^b / a, evaluated in logs so large exponents neither overflow nor lose digits.
-    with np.errstate(divide='ignore'):
-        d = counts * np.exp(material.basquin_b * np.log(r) - math.log(material.basquin_a))
-    return float(np.sum(d))
+    return float(np.sum(counts / cycles_to_failure(r, material)))
 
 
 def element_damage(series: np.ndarray, material: Material,

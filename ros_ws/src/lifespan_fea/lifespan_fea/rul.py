@@ -21,8 +21,7 @@ from lifespan_fea import measure as measures
 from lifespan_fea.conditioning import conditioning_matrix, ConditioningConfig
 from lifespan_fea.damage import (all_damage, bound_from_extent, DamageConfig, max_damage,
                                  rul_from_damage)
-from lifespan_fea.fea import (edge_shape, LoadMapper, LoadMapperConfig, Placement,
-                              PlaneStressModel, von_mises)
+from lifespan_fea.fea import edge_shape, LoadMapper, LoadMapperConfig, Placement, PlaneStressModel
 from lifespan_fea.mesh import Mesh, mesh_tool, MeshConfig
 from lifespan_fea.modal import natural_frequencies
 from lifespan_fea.response import cache_key, ResponseBasis
@@ -210,11 +209,6 @@ class ToolModel:
         """Return the configured measure (T, E') of stress components (3, T, E')."""
         ell = self.functionals if elements is None else self.functionals[elements]
         return measures.series(s, ell, self.config.measure)
-
-    def von_mises_history(self, history: LoadHistory, elements=None) -> np.ndarray:
-        """Von Mises stress (T', E') of every (or the given) element, conditioned, Pa."""
-        s = self.stress_history(history, elements)
-        return von_mises(s[0], s[1], s[2])
 
     def damage_upper_bounds(self, history: LoadHistory, placed: Placement) -> np.ndarray:
         """

@@ -33,7 +33,6 @@ from lifespan_tools.shutdown import exit_deadline, spin_until_shutdown
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -109,7 +108,9 @@ class RosTransport:
                 raise TransportError('shut down while waiting for the services')
             try:
                 missing = [c.srv_name for c in clients if not c.service_is_ready()]
-            except RCLError as exc:             # the context went away under us
+            except Exception as exc:  # noqa: B902 - rclpy's error once the context is gone
+                if self.node.context.ok():
+                    raise
                 raise TransportError('shut down while waiting for the services') from exc
             if not missing:
                 return

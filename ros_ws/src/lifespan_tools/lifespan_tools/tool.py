@@ -71,11 +71,6 @@ class Material:
         if not self.ultimate_strength_pa > 0 or self.endurance_limit_pa < 0:
             raise ValueError('ultimate_strength_pa must be > 0 and endurance_limit_pa >= 0')
 
-    @property
-    def shear_modulus_pa(self) -> float:
-        """Isotropic shear modulus G = E / (2 (1 + nu))."""
-        return self.youngs_modulus_pa / (2.0 * (1.0 + self.poissons_ratio))
-
 
 @dataclass(frozen=True)
 class Region:
