@@ -89,9 +89,12 @@ class PlainSac:
         self.actor_opt.zero_grad()
         actor_loss.backward()
         self.actor_opt.step()
-        with torch.no_grad():
-            torch._foreach_mul_(self.target_params, 1.0 - self.tau)
-            torch._foreach_add_(self.target_params, self.params, alpha=self.tau)
+        self.polyak()
+
+    @torch.no_grad()
+    def polyak(self):
+        torch._foreach_mul_(self.target_params, 1.0 - self.tau)
+        torch._foreach_add_(self.target_params, self.params, alpha=self.tau)
 
 
 def main() -> int:
@@ -125,10 +128,7 @@ def main() -> int:
                                              args.updates)),
         ('  sb3 polyak_update', per_call(lambda: polyak_update(
             sac.critic.parameters(), sac.critic_target.parameters(), 0.005), args.updates)),
-        ('  foreach polyak', per_call(lambda: (
-            torch._foreach_mul_(plain.target_params, 0.995),
-            torch._foreach_add_(plain.target_params, plain.params, alpha=0.005)),
-            args.updates)),
+        ('  foreach polyak', per_call(plain.polyak, args.updates)),
     ]
     print('machine: %s, Python %s, torch %s, 1 torch thread, batch 32, %d updates each'
           % (platform.machine(), platform.python_version(), torch.__version__, args.updates))

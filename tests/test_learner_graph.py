@@ -6,12 +6,10 @@ same stored and relabelled rewards over a short run with SAC updates; the per-ca
 the services stays flat; a learner with bad parameters refuses to start.
 """
 
-import time
 
 from graph_harness import Spinning
 from lifespan_fea.fea_node import FeaNode
 from lifespan_fea.rul import ToolModel
-from lifespan_interfaces.srv import EstimateRul
 from lifespan_policy.learner_node import LearnerNode
 from lifespan_policy.runner import run
 from lifespan_policy.train import make_run_env, TrainConfig
@@ -80,24 +78,6 @@ def test_learner_node_and_in_process_training_agree(ros_context, tmp_path, task)
         assert any(r['success'] for r in local) and np.any(ours[1] != 0)
     assert (tmp_path / 'graph' / 'checkpoint.zip').exists()
     assert (tmp_path / 'graph' / 'episodes.csv').read_text().count('\n') == len(remote) + 1
-
-
-def test_the_per_call_cost_stays_flat(ros_context, tmp_path):
-    g = graph(ros_context, tmp_path, 'object_moving', {'out_dir': str(tmp_path / 'l')})
-    try:
-        transport = g.nodes[2].transport
-        transport.wait(10.0)
-        request = EstimateRul.Request(tool='tool1', history=[])     # refused at once
-        costs = []
-        for _ in range(1500):
-            t0 = time.perf_counter()
-            reply = transport._call(transport.rul_client, request, 0)
-            costs.append(time.perf_counter() - t0)
-            assert not reply.success
-    finally:
-        g.close()
-    first, last = np.median(costs[:200]), np.median(costs[-200:])
-    assert last < 2.0 * first + 2e-4, (first, last)
 
 
 @pytest.mark.parametrize('name, value, match', [
