@@ -13,7 +13,9 @@ import json
 import math
 import pathlib
 import shutil
+import time
 
+from geometry_msgs.msg import WrenchStamped
 from graph_harness import Spinning
 from lifespan_fea.bench import sliding_history
 from lifespan_fea.fea_node import FeaNode
@@ -251,6 +253,10 @@ def test_a_pybullet_error_mid_step_ends_the_episode_cleanly(sim, monkeypatch):
 
 
 def test_a_failing_publisher_does_not_lose_the_step(sim, monkeypatch):
+    sim.subscribe(WrenchStamped, '/sim_node/wrench')   # sim_node publishes to listeners only
+    deadline = time.monotonic() + 10.0
+    while not sim.node.wrench_pub.get_subscription_count() and time.monotonic() < deadline:
+        time.sleep(0.05)
     reference = episode(sim)
 
     def broken(msg):
