@@ -55,6 +55,11 @@ class DamageConfig:
             raise ValueError('hysteresis_gate must lie in [0, 0.2] (a fraction of the range)')
 
 
+#: The RUL reported for a history that does no damage (1/D - 1 is infinite): fea_node's
+#: ``rul_cap`` default, the learner's and the evaluation's.
+RUL_CAP = 1e12
+
+
 def cycles_to_failure(stress_range_pa: np.ndarray, material: Material) -> np.ndarray:
     """
     Basquin: N = a * r^(-b) (inf for a zero range).

@@ -13,7 +13,8 @@ import matplotlib
 
 matplotlib.use('Agg')
 
-from lifespan_fea.mesh import Mesh  # noqa: E402, I100 - after selecting the backend
+from lifespan_fea.damage import RUL_CAP  # noqa: E402, I100 - after selecting the backend
+from lifespan_fea.mesh import Mesh  # noqa: E402
 from lifespan_tools.tool import Tool  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 import matplotlib.colors as mcolors  # noqa: E402, I100
@@ -104,7 +105,7 @@ def plot_damage(tool: Tool, mesh: Mesh, damage: np.ndarray, path: pathlib.Path,
 
 
 def plot_rul(tool: Tool, mesh: Mesh, damage: np.ndarray, path: pathlib.Path,
-             loads=None, title: str = '', cap: float = 1e12) -> pathlib.Path:
+             loads=None, title: str = '', cap: float = RUL_CAP) -> pathlib.Path:
     """Draw the element RUL 1/D - 1 on a log colour scale (capped where D is tiny or 0)."""
     with np.errstate(divide='ignore'):
         rul = np.where(damage > 0, 1.0 / np.where(damage > 0, damage, 1.0) - 1.0, cap)

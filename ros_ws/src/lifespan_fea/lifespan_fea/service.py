@@ -16,7 +16,7 @@ import threading
 from typing import Dict, List, Optional, Tuple
 
 from lifespan_fea.conditioning import ConditioningConfig
-from lifespan_fea.damage import DamageConfig
+from lifespan_fea.damage import DamageConfig, RUL_CAP
 from lifespan_fea.fea import FeaError, LoadMapperConfig
 from lifespan_fea.ledger import DamageLedger, LedgerError
 from lifespan_fea.mesh import MeshConfig
@@ -74,7 +74,7 @@ class FeaServiceConfig:
     tool: str = 'tool1'
     mesh_size_m: float = 0.0035
     cache_dir: str = ''
-    rul_cap: float = 1e12
+    rul_cap: float = RUL_CAP
     contact_tolerance_m: float = 0.002
     goodman: bool = False
     endurance_limit_pa: float = 0.0

@@ -21,6 +21,7 @@ import pathlib
 import sys
 from typing import Callable, Dict, List, Optional
 
+from lifespan_fea.damage import RUL_CAP
 from lifespan_tools.atomic import atomic_write
 import numpy as np
 
@@ -89,7 +90,7 @@ def summarize(rows: List[Dict]) -> Dict:
     }
 
 
-def fea_rul_of(model, cap: float = 1e12) -> RulOf:
+def fea_rul_of(model, cap: float = RUL_CAP) -> RulOf:
     """Return rul_of(history) with the FEA's default pipeline and the full damage map."""
     from lifespan_fea.rul import estimate_rul
 

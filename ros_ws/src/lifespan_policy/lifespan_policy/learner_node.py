@@ -25,6 +25,7 @@ import time
 
 from lifespan_interfaces.srv import EstimateRul, ResetEpisode, StepEpisode
 from lifespan_policy.graph_env import GraphTaskEnv, StepResult, TransportError
+from lifespan_policy.runner import DEFAULT_CHECKPOINT_EVERY, DEFAULT_TIMESTEPS
 from lifespan_policy.train import METHODS, TASK_MEASURES, TASKS, TrainConfig
 from lifespan_policy.wrappers import LifespanInfo
 from lifespan_tools.guard import call
@@ -40,9 +41,9 @@ from rclpy.node import Node
 #: parameters of every node that talks to the robot and FEA nodes: default, description,
 #: (low, high) for numbers.
 GRAPH_PARAMETERS = {
-    'task': ('object_moving', "object_moving | door_opening (the robot node's task)", None),
-    'tool': ('tool1', "tool id or YAML path sent to estimate_rul (the robot node's tool)",
-             None),
+    'task': (TrainConfig.task, "object_moving | door_opening (the robot node's task)", None),
+    'tool': (TrainConfig.tool, "tool id or YAML path sent to estimate_rul (the robot node's "
+             'tool)', None),
     'reset_service': ('reset', "the robot node's reset service", None),
     'step_service': ('step', "the robot node's step service", None),
     'rul_service': ('estimate_rul', "fea_node's estimate_rul service", None),
@@ -52,14 +53,17 @@ GRAPH_PARAMETERS = {
                             (0.0, 3600.0)),
 }
 
+_D = TrainConfig()
 LEARNER_PARAMETERS = {
-    'method': ('ours', 'ours | baseline | static | torque', None),
-    'seed': (0, 'seeds SAC, torch and the episodes', (0, 2 ** 31 - 1)),
-    'timesteps': (15000, 'training steps', (1, 10 ** 9)),
+    'method': (_D.method, 'ours | baseline | static | torque', None),
+    'seed': (_D.seed, 'seeds SAC, torch and the episodes', (0, 2 ** 31 - 1)),
+    'timesteps': (DEFAULT_TIMESTEPS, 'training steps', (1, 10 ** 9)),
     'episodes': (0, 'also stop after this many episodes (0: no limit)', (0, 10 ** 9)),
-    'learning_starts': (200, 'random steps before the first update', (0, 10 ** 9)),
-    'arn_mode': ('linear', 'linear (the paper) | log', None),
-    'checkpoint_every': (25, 'episodes between checkpoints', (1, 10 ** 6)),
+    'learning_starts': (_D.learning_starts, 'random steps before the first update',
+                        (0, 10 ** 9)),
+    'arn_mode': (_D.arn_mode, 'linear (the paper) | log', None),
+    'checkpoint_every': (DEFAULT_CHECKPOINT_EVERY, 'episodes between checkpoints',
+                         (1, 10 ** 6)),
     'out_dir': ('out/learner', 'run folder: checkpoint.zip, episodes.csv, tb/', None),
     'resume': (False, 'continue from out_dir/checkpoint.zip', None),
     'tensorboard': (False, 'tensorboard scalars to out_dir/tb', None),

@@ -35,7 +35,14 @@ def write_csv(path: pathlib.Path, rows: List[dict]) -> None:
     atomic_write(path, out.getvalue())
 
 
-def run(config: TrainConfig, total_timesteps: int, out_dir, checkpoint_every: int = 25,
+#: The run's own defaults (the learner's are :class:`TrainConfig`'s): steps and the
+#: episodes between checkpoints; lifespan-train and learner_node read them from here.
+DEFAULT_TIMESTEPS = 15_000
+DEFAULT_CHECKPOINT_EVERY = 25
+
+
+def run(config: TrainConfig, total_timesteps: int, out_dir,
+        checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY,
         resume: bool = False, model=None, progress=sys.stderr, episodes: int = 0,
         tensorboard: bool = False, progress_bar: bool = False, env=None):
     """
@@ -104,16 +111,18 @@ def run(config: TrainConfig, total_timesteps: int, out_dir, checkpoint_every: in
 def main(argv=None) -> int:
     """Command-line entry (``lifespan-train``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--method', choices=METHODS, default='ours')
-    parser.add_argument('--task', choices=TASKS, default='object_moving')
-    parser.add_argument('--tool', default='tool1')
-    parser.add_argument('--seed', type=int, default=0)
-    parser.add_argument('--timesteps', type=int, default=15_000)
+    d = TrainConfig()
+    parser.add_argument('--method', choices=METHODS, default=d.method)
+    parser.add_argument('--task', choices=TASKS, default=d.task)
+    parser.add_argument('--tool', default=d.tool)
+    parser.add_argument('--seed', type=int, default=d.seed)
+    parser.add_argument('--timesteps', type=int, default=DEFAULT_TIMESTEPS)
     parser.add_argument('--episodes', type=int, default=0,
                         help='stop after this many episodes too (0: no limit)')
-    parser.add_argument('--learning-starts', type=int, default=200)
-    parser.add_argument('--arn-mode', choices=('linear', 'log'), default='linear')
-    parser.add_argument('--checkpoint-every', type=int, default=25, help='episodes')
+    parser.add_argument('--learning-starts', type=int, default=d.learning_starts)
+    parser.add_argument('--arn-mode', choices=('linear', 'log'), default=d.arn_mode)
+    parser.add_argument('--checkpoint-every', type=int, default=DEFAULT_CHECKPOINT_EVERY,
+                        help='episodes')
     parser.add_argument('--out', required=True, help='run folder')
     parser.add_argument('--resume', action='store_true')
     parser.add_argument('--tensorboard', action='store_true', help='scalars to OUT/tb')

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Callable, Dict, List, Optional
 
+from lifespan_fea.damage import RUL_CAP
 from lifespan_policy.arn import ArnConfig
 from lifespan_policy.buffer import LifespanReplayBuffer
 from lifespan_policy.wrappers import LifespanInfo
@@ -71,7 +72,7 @@ class TrainConfig:
     learning_starts: int = 200
     buffer_size: int = 100_000
     arn_mode: str = 'linear'
-    rul_cap: float = 1e12
+    rul_cap: float = RUL_CAP
     sac_kwargs: Dict = field(default_factory=dict)
     env_overrides: Dict = field(default_factory=dict)
     bootstrap_time_limit: Optional[bool] = None
@@ -115,7 +116,7 @@ def buffer_kwargs(config: TrainConfig) -> Dict:
             'handle_timeout_termination': config.time_limit_bootstrap}
 
 
-def fea_estimator(model, cap: float = 1e12) -> Callable:
+def fea_estimator(model, cap: float = RUL_CAP) -> Callable:
     """Return estimator(history) -> RUL with the FEA's default pipeline, capped at ``cap``."""
     from lifespan_fea.rul import estimate_rul
 
