@@ -65,6 +65,9 @@ class LifespanReplayBuffer(ReplayBuffer):
                          handle_timeout_termination=handle_timeout_termination)
         if not 0.0 <= gamma_b <= 1.0:
             raise ValueError('gamma_b must lie in [0, 1]')
+        if n_envs != 1:
+            raise ValueError('the lifespan buffer takes one env (n_envs=1): the life reward '
+                             "is added to SB3's sample, whose env index SB3 draws inside it")
         if life_reward not in LIFE_REWARDS:
             raise ValueError('life_reward must be one of %s' % (LIFE_REWARDS,))
         self.gamma_b = float(gamma_b)
@@ -171,21 +174,15 @@ class LifespanReplayBuffer(ReplayBuffer):
         return out
 
     def _get_samples(self, batch_inds: np.ndarray, env=None) -> ReplayBufferSamples:
-        env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
-        if self.optimize_memory_usage:
-            next_obs = self._normalize_obs(
-                self.observations[(batch_inds + 1) % self.buffer_size, env_indices, :], env)
-        else:
-            next_obs = self._normalize_obs(self.next_observations[batch_inds, env_indices, :],
-                                           env)
-        reward = self.rewards[batch_inds, env_indices] + self.life_rewards(batch_inds,
-                                                                           env_indices)
-        data = (
-            self._normalize_obs(self.observations[batch_inds, env_indices, :], env),
-            self.actions[batch_inds, env_indices, :],
-            next_obs,
-            (self.dones[batch_inds, env_indices]
-             * (1 - self.timeouts[batch_inds, env_indices])).reshape(-1, 1),
-            self._normalize_reward(reward.reshape(-1, 1).astype(np.float32), env),
-        )
-        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+        """
+        Return SB3's sample with the life reward added to its rewards.
+
+        SB3 draws the batch and builds the sample (observations, actions, dones with its
+        time-limit handling); only the rewards are replaced, by task + life reward, summed
+        in float64 and normalised like SB3's own (one env: the env index is 0).
+        """
+        samples = super()._get_samples(batch_inds, env)
+        zeros = np.zeros(len(batch_inds), dtype=np.int64)
+        reward = self.rewards[batch_inds, 0] + self.life_rewards(batch_inds, zeros)
+        return samples._replace(rewards=self.to_torch(
+            self._normalize_reward(reward.reshape(-1, 1).astype(np.float32), env)))

@@ -203,3 +203,44 @@ def test_a_cut_episode_gets_no_life_reward_and_the_next_starts_at_zero():
     r = _rewards(buf, range(2, 7))
     assert r == pytest.approx([-1, -1, -1, -1 + 0.5, -1 + 1.0])
     assert (buf.normalizer.lower, buf.normalizer.upper) == (10.0, 30.0)
+
+
+@pytest.mark.parametrize('timeouts', [True, False])
+def test_the_sample_is_sb3s_own_but_for_the_life_reward(timeouts):
+    """Same transitions in SB3's ReplayBuffer and ours, same seed: the same batch."""
+    from stable_baselines3.common.buffers import ReplayBuffer
+    rng = np.random.default_rng(3)
+    obs = gym.spaces.Box(-1, 1, (2,), np.float32)
+    act = gym.spaces.Box(-1, 1, (1,), np.float32)
+    theirs = ReplayBuffer(64, obs, act, device='cpu', handle_timeout_termination=timeouts)
+    ours = _buffer(64, gamma_b=0.5, handle_timeout_termination=timeouts)
+    for e in range(12):
+        n = int(rng.integers(1, 5))
+        for t in range(n):
+            o, o2 = rng.normal(size=(1, 2)), rng.normal(size=(1, 2))
+            a, r = rng.uniform(-1, 1, (1, 1)), rng.normal(size=1)
+            done = np.array([t == n - 1])
+            info = {'TimeLimit.truncated': bool(done[0] and e % 3 == 0)}
+            if done[0]:
+                info.update(rul=float(rng.uniform(1, 100)), task_success=e % 2 == 0)
+            theirs.add(o, o2, a, r, done, [info])
+            ours.add(o, o2, a, r, done, [info])
+    np.random.seed(11)
+    a = theirs.sample(32)
+    np.random.seed(11)
+    b = ours.sample(32)
+    for field in ('observations', 'actions', 'next_observations', 'dones'):
+        assert np.array_equal(getattr(a, field).numpy(), getattr(b, field).numpy()), field
+    np.random.seed(11)
+    inds = np.random.randint(0, theirs.pos, size=32)
+    life = ours.life_rewards(inds, np.zeros(32, dtype=np.int64))
+    assert np.any(life != 0)
+    expected = (theirs.rewards[inds, 0] + life).astype(np.float32)
+    assert np.array_equal(b.rewards.numpy().ravel(), expected)
+
+
+def test_more_than_one_env_is_refused_with_the_reason():
+    obs = gym.spaces.Box(-1, 1, (2,), np.float32)
+    act = gym.spaces.Box(-1, 1, (1,), np.float32)
+    with pytest.raises(ValueError, match='one env'):
+        LifespanReplayBuffer(16, obs, act, device='cpu', n_envs=2)
