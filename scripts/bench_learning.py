@@ -97,7 +97,7 @@ def graph(config, steps, cache, external):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     import threading
-    from lifespan_policy.learner_node import graph_env
+    from lifespan_policy.client_node import graph_env
     from rclpy.node import Node
     context = Context()
     rclpy.init(context=context)

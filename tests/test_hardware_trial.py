@@ -17,7 +17,7 @@ from lifespan_bringup_py.trial import FailureRule, run_trial, TrialLog
 from lifespan_bringup_py.trial_runner import execution, fault_clearer, recorder
 from lifespan_fea.fea_node import FeaNode
 from lifespan_interfaces.srv import RecordExecution
-from lifespan_policy.learner_node import graph_env
+from lifespan_policy.client_node import graph_env
 from lifespan_sim.hardware_node import HardwareNode
 import numpy as np
 from rclpy.parameter import Parameter

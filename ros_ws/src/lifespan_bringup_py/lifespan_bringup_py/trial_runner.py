@@ -144,7 +144,7 @@ def main(argv=None) -> int:
     import rclpy
     from lifespan_interfaces.srv import RecordExecution
     from lifespan_policy import checkpoint
-    from lifespan_policy.learner_node import graph_env, spin_in_thread
+    from lifespan_policy.client_node import graph_env, spin_in_thread
     from rclpy.node import Node
     try:
         sac, state = checkpoint.load_policy(args.checkpoint)

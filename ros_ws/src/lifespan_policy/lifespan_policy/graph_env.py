@@ -3,7 +3,7 @@ The gymnasium adapter over the robot node's ``reset`` / ``step`` services (the g
 
 :class:`GraphTaskEnv` is a task env whose physics lives in another node (``sim_node`` or
 ``hardware_node``). It knows nothing of ROS: a *transport* carries its calls, so the same
-class runs against the real services (:class:`lifespan_policy.learner_node.RosTransport`)
+class runs against the real services (:class:`lifespan_policy.client_node.RosTransport`)
 and against anything else that answers like them. Wrapped in
 :class:`~lifespan_policy.wrappers.LifespanInfo` with the transport's ``estimate_rul`` as the
 estimator, it trains the same SAC, buffer and callbacks as the in-process env.

@@ -20,9 +20,9 @@ import sys
 import time
 
 from lifespan_policy import checkpoint
+from lifespan_policy.client_node import declare, graph_env, GRAPH_PARAMETERS, run_node
 from lifespan_policy.evaluate import run_episodes, summarize
 from lifespan_policy.graph_env import SPACES
-from lifespan_policy.learner_node import declare, graph_env, GRAPH_PARAMETERS, run_node
 from lifespan_tools.atomic import atomic_write
 from rclpy.node import Node
 
