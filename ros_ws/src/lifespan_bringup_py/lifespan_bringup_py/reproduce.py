@@ -40,6 +40,7 @@ import tempfile
 import time
 from typing import Dict, List, Optional, Tuple
 
+from lifespan_policy.report import CONVERGED
 from lifespan_tools.atomic import atomic_write
 import numpy as np
 
@@ -294,12 +295,6 @@ def paired_factor(runs: Dict, task: str, tool: str, method: str,
         factors.append(x / y)
     why = '' if factors else 'undefined: no seed where both succeeded'
     return {'factors': factors, 'why': why, 'skipped': skipped}
-
-
-#: A factor is comparable only where both methods reach this success rate on the seed:
-#: elsewhere it measures which one converged, not the life reward (the R_life is
-#: positive only on success, so it also acts as a success bonus).
-CONVERGED = 0.9
 
 
 def comparable_factor(runs: Dict, task: str, tool: str, method: str,

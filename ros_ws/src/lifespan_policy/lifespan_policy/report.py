@@ -137,23 +137,39 @@ def _legend_or(ax, empty: str) -> None:
         ax.text(0.5, 0.5, empty, ha='center', transform=ax.transAxes)
 
 
+#: A factor is comparable only on a seed where both methods reach this success rate:
+#: elsewhere it measures which method converged, not the life reward (R_life is positive
+#: only on success, so it also acts as a success bonus).
+CONVERGED = 0.9
+
+
 def _bar_factors(methods: Dict) -> List[str]:
     """
     Return one line per method: its mean-RUL factor over baseline, geometric mean over seeds.
 
-    The same rule as the grid's paper table: per seed the ratio of the mean RULs, then the
-    geometric mean of those ratios (an arithmetic mean would be one seed's outlier).
+    The same rules as the grid's paper table: per seed the ratio of the mean RULs, then the
+    geometric mean of those ratios (an arithmetic mean would be one seed's outlier), over
+    the seeds where both methods reach :data:`CONVERGED` success; the other seeds are
+    counted apart.
     """
     base = methods.get('baseline', {})
     lines = []
     for method, seeds in sorted(methods.items()):
         if method == 'baseline':
             continue
-        ratios = [r for r in _ratios(seeds, base, 'rul_mean') if r > 0]
+        paired = sorted(set(seeds) & set(base))
+        both = [k for k in paired if min(seeds[k]['summary']['success_rate'],
+                                         base[k]['summary']['success_rate']) >= CONVERGED]
+        ratios = [r for r in _ratios({k: seeds[k] for k in both}, base, 'rul_mean') if r > 0]
+        apart = len(paired) - len(both)
+        note = '; %d seed%s apart: success < %.0f%%' % (
+            apart, '' if apart == 1 else 's', 100 * CONVERGED) if apart else ''
         if ratios:
-            lines.append('%s / baseline, mean RUL: %.3g× (geometric mean of %d seed%s)' % (
+            lines.append('%s / baseline, mean RUL: %.3g× (geometric mean of %d seed%s%s)' % (
                 method, float(np.exp(np.mean(np.log(ratios)))), len(ratios),
-                '' if len(ratios) == 1 else 's'))
+                '' if len(ratios) == 1 else 's', note))
+        elif apart:
+            lines.append('%s / baseline: no factor (%s)' % (method, note[2:]))
     return lines
 
 

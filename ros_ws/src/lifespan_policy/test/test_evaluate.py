@@ -70,6 +70,18 @@ def test_the_bars_state_the_geometric_mean_of_the_per_seed_factors():
     assert _bar_factors(only_ours) == []
 
 
+def test_the_bars_leave_out_a_seed_where_a_method_did_not_converge():
+    """Seed 1's baseline at 50% success: the bars say seed 0's 4x, and count seed 1 apart."""
+    from lifespan_policy.report import _bar_factors, group
+    reports = [report('baseline', 0, [10.0, 10.0]), report('baseline', 1, [1.0, 1.0], 0.5),
+               report('ours', 0, [40.0, 40.0]), report('ours', 1, [40.0, 40.0])]
+    lines = _bar_factors(group(reports)[('object_moving', 'tool1')])
+    assert lines == ['ours / baseline, mean RUL: 4× (geometric mean of 1 seed; '
+                     '1 seed apart: success < 90%)']
+    lines = _bar_factors(group(reports[1::2])[('object_moving', 'tool1')])
+    assert lines == ['ours / baseline: no factor (1 seed apart: success < 90%)']
+
+
 def test_evaluate_and_report_of_a_trained_run(tmp_path):
     config = TrainConfig(method='ours', tool='tool1', seed=0, learning_starts=40)
     run(config, 80, tmp_path / 'runs' / 'r0', checkpoint_every=5)
