@@ -99,6 +99,15 @@ def test_every_shipped_config_checks(schemas, tmp_path):
         orchestrator.check_parameters(config, schemas)
 
 
+def test_the_training_graphs_prepare_their_own_tool_only(schemas):
+    """Six built-in tools prepared beside a training run cost it minutes on a fresh cache."""
+    for name in ('train_object_moving', 'train_door_opening'):
+        config = graph_config.load(shipped_configs() / ('%s.yaml' % name), [])
+        params = orchestrator.check_parameters(config, schemas)
+        assert params['fea_node']['precompute_builtin'] is False, name
+        assert params['fea_node']['tool'] == params['sim_node']['tool'], name
+
+
 def test_the_cli_refuses_a_bad_config_with_exit_2(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('graph: g\nnodes:\n  sim_node: {physics_hzz: 1}\n')

@@ -5,7 +5,9 @@ task: door_opening
 tool: tool1
 nodes:
   sim_node: {}
-  fea_node: {}
+  fea_node:                   # fast path (full_damage_map false): the learner needs the RUL
+    precompute_builtin: false # the graph's tool only, prepared (or read from the cache) at
+                              # the first estimate_rul, not the six built-in tools
   learner_node:
     method: ours
     seed: 0

@@ -7,7 +7,9 @@ tool: tool1
 nodes:
   sim_node:
     physics_hz: 240.0
-  fea_node: {}                # fast path (full_damage_map false): the learner needs the RUL
+  fea_node:                   # fast path (full_damage_map false): the learner needs the RUL
+    precompute_builtin: false # the graph's tool only, prepared (or read from the cache) at
+                              # the first estimate_rul, not the six built-in tools
   learner_node:
     method: ours              # ours | baseline | static | torque
     seed: 0

@@ -1,6 +1,9 @@
 """
 ``lifespan-demo``: the main job. Train ``ours`` and ``baseline`` through the graph, compare.
 
+0. Tool1's FEA is prepared once (or read from the cache), so that the two graphs do not
+   both compute it (their fea_nodes prepare only the graph's tool: the training configs
+   turn ``precompute_builtin`` off).
 1. Two graphs train at once, one per core, each started by ``lifespan-bringup
    train_object_moving`` in its own namespace (sim_node, fea_node and learner_node on one
    executor): SAC with the life reward (``ours``) and without it (``baseline``), on
@@ -43,6 +46,20 @@ def _progress(run: pathlib.Path, episodes: int) -> int:
     if episodes:
         return len(rows)
     return int(rows[-1]['timesteps']) if rows else 0
+
+
+def prepare_tool(tool: str = 'tool1') -> float:
+    """
+    Prepare the tool's FEA once, before the two graphs start; return the seconds it took.
+
+    The unit responses go to the disk cache that both graphs' fea_nodes read (the same
+    default parameters), so they load it in about a second instead of both computing it
+    at once while they train (33-100 s each on a fresh machine).
+    """
+    from lifespan_fea.service import FeaServiceConfig, RulService
+    t0 = time.time()
+    RulService(FeaServiceConfig(tool=tool)).model_for(tool)
+    return time.time() - t0
 
 
 def train(out: pathlib.Path, timesteps: int, seed: int, bar, episodes: int = 0) -> None:
@@ -219,6 +236,8 @@ def main(argv=None) -> int:
     print('main job: training ours and baseline on Object-Moving Tool1, %s each, '
           'through two graphs (logs: %s/runs/*/train.log)' % (budget, out), flush=True)
     try:
+        print('main job: the FEA of Tool1 ready in %.1f s (cached after the first run)'
+              % prepare_tool('tool1'), flush=True)
         with tqdm(total=2 * (args.episodes or args.timesteps),
                   unit='episode' if args.episodes else 'step', desc='training',
                   smoothing=0.1, mininterval=2.0) as bar:

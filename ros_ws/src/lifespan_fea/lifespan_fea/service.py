@@ -57,7 +57,8 @@ class FeaServiceConfig:
     :param goodman: Goodman mean-stress correction (off, as in the paper).
     :param endurance_limit_pa: stress range below which cycles do no damage, Pa (0: none).
     :param ledger_path: damage ledger for ``record_execution`` ('' = service disabled).
-    :param precompute_builtin: prepare every built-in tool at start-up.
+    :param precompute_builtin: prepare every built-in tool at start-up, the default tool
+        first (in a background thread; off: a tool is prepared at its first request).
     :param max_cached_tools: prepared tool models kept in memory.
     :param materials_file: the materials file that tool files name their material from
         ('' = the shipped one, :data:`~lifespan_tools.tool.MATERIALS_FILE`).
@@ -209,9 +210,14 @@ class RulService:
             return model
 
     def precompute_builtin(self, stop: Optional[threading.Event] = None) -> List[str]:
-        """Prepare every built-in tool (from the disk cache when it is there)."""
+        """
+        Prepare every built-in tool (from the disk cache when it is there).
+
+        The default tool goes first when it is a built-in one: requests name it most, and
+        a request for a tool waits while another is being prepared.
+        """
         done = []
-        for tool_id in builtin_tool_ids():
+        for tool_id in sorted(builtin_tool_ids(), key=lambda t: t != self.config.tool):
             if stop is not None and stop.is_set():
                 break
             self.model_for(tool_id)

@@ -30,3 +30,14 @@ def test_reply_is_finite_and_capped(tmp_path):
     service = RulService(FeaServiceConfig(cache_dir=str(tmp_path / 'cache'), rul_cap=50.0))
     reply = service.estimate('tool1', sliding_history(60, 0.6), full_map=False)
     assert reply.success and reply.rul == 50.0 and reply.element_damage == []
+
+
+def test_the_warm_up_prepares_the_default_tool_first(monkeypatch, tmp_path):
+    """A request for the default tool must not wait while the other built-ins are prepared."""
+    from lifespan_tools.tool import builtin_tool_ids
+    service = RulService(FeaServiceConfig(tool='tool3', cache_dir=str(tmp_path)))
+    order = []
+    monkeypatch.setattr(service, 'model_for', order.append)
+    assert service.precompute_builtin() == order
+    others = [t for t in builtin_tool_ids() if t != 'tool3']
+    assert order == ['tool3'] + others and len(others) == len(builtin_tool_ids()) - 1
