@@ -162,14 +162,16 @@ def _bar_factors(methods: Dict) -> List[str]:
                                          base[k]['summary']['success_rate']) >= CONVERGED]
         ratios = [r for r in _ratios({k: seeds[k] for k in both}, base, 'rul_mean') if r > 0]
         apart = len(paired) - len(both)
-        note = '; %d seed%s apart: success < %.0f%%' % (
-            apart, '' if apart == 1 else 's', 100 * CONVERGED) if apart else ''
+        note = '%d seed%s apart: success < %.0f%%' % (
+            apart, '' if apart == 1 else 's', 100 * CONVERGED)
         if ratios:
-            lines.append('%s / baseline, mean RUL: %.3g× (geometric mean of %d seed%s%s)' % (
+            lines.append('%s / baseline, mean RUL: %.3g× (geometric mean of %d seed%s)' % (
                 method, float(np.exp(np.mean(np.log(ratios)))), len(ratios),
-                '' if len(ratios) == 1 else 's', note))
+                '' if len(ratios) == 1 else 's'))
+            if apart:
+                lines.append('(%s / baseline: %s)' % (method, note))
         elif apart:
-            lines.append('%s / baseline: no factor (%s)' % (method, note[2:]))
+            lines.append('%s / baseline: no factor (%s)' % (method, note))
     return lines
 
 

@@ -76,8 +76,8 @@ def test_the_bars_leave_out_a_seed_where_a_method_did_not_converge():
     reports = [report('baseline', 0, [10.0, 10.0]), report('baseline', 1, [1.0, 1.0], 0.5),
                report('ours', 0, [40.0, 40.0]), report('ours', 1, [40.0, 40.0])]
     lines = _bar_factors(group(reports)[('object_moving', 'tool1')])
-    assert lines == ['ours / baseline, mean RUL: 4× (geometric mean of 1 seed; '
-                     '1 seed apart: success < 90%)']
+    assert lines == ['ours / baseline, mean RUL: 4× (geometric mean of 1 seed)',
+                     '(ours / baseline: 1 seed apart: success < 90%)']
     lines = _bar_factors(group(reports[1::2])[('object_moving', 'tool1')])
     assert lines == ['ours / baseline: no factor (1 seed apart: success < 90%)']
 
