@@ -118,6 +118,23 @@ def test_the_convergence_rule_sets_apart_seeds_where_a_method_did_not_converge()
     assert 'none (no seed where both reach 90%)' in reproduce.paper_markdown(runs)
 
 
+def test_the_static_and_torque_tables_follow_the_convergence_rule_too():
+    """Torque at 85% success on its only seed: its factors are set apart, static's is not."""
+    def run(rul, success=1.0):
+        return {'rul_mean': rul, 'rul_mean_success': rul, 'success_rate': success}
+    runs = {('object_moving', 'tool1', 'ours'): {0: run(3000.0)},
+            ('object_moving', 'tool1', 'baseline'): {0: run(6.0)},
+            ('object_moving', 'tool1', 'static'): {0: run(60.0)},
+            ('object_moving', 'tool1', 'torque'): {0: run(24.0, 0.85)}}
+    paper = reproduce.paper_markdown(runs)
+    q2 = paper.split('## Q2')[1].split('## Q3')[0]
+    q3 = paper.split('## Q3')[1].split('## Q4')[0]
+    assert '| tool1 | 50× geometric mean (s0 50; 1 seed(s)) | 1.00 |' in q2
+    assert ('| tool1 | none (no seed where both reach 90%); apart: s0 4× (success 0.85 / 1.00) '
+            '| none (no seed where both reach 90%); apart: s0 125× (success 1.00 / 0.85) '
+            '| 0.85 |') in q3
+
+
 def test_the_life_factor_stays_defined_where_a_tool_breaks_in_its_first_execution():
     """A mean RUL <= 0 leaves the RUL factor undefined; the life 1/D = RUL + 1 is not."""
     def run(rul):

@@ -345,6 +345,13 @@ def _apart(f: Dict) -> str:
         for s, x, sa, sb in f['apart'])
 
 
+def _ruled(f: Dict) -> str:
+    """Return the comparable factor, then the seeds set apart (one table cell)."""
+    if f['why'] or not f['apart']:
+        return _comparable(f)
+    return '%s; apart: %s' % (_comparable(f), _apart(f))
+
+
 def _x(f: Dict) -> str:
     v = f['factors']
     if not v:
@@ -389,17 +396,17 @@ def paper_markdown(runs: Dict) -> str:
               'all four tools)', '', '| tool | ours / static | success static |',
               '|---|---|---|']
     for tool in OM_TOOLS:
-        static = paired_factor(runs, om, tool, 'ours', 'static')
-        lines.append('| %s | %s | %s |' % (tool, _x(static),
-                                           _success(runs, om, tool, 'static')))
+        lines.append('| %s | %s | %s |' % (
+            tool, _ruled(comparable_factor(runs, om, tool, 'ours', 'static')),
+            _success(runs, om, tool, 'static')))
     lines += ['', '## Q3: torque minimisation (paper: some gain on Tools 1, 3, 4; poor on '
               'Tool2, far below ours on Tool4)', '',
               '| tool | torque / baseline | ours / torque | success torque |',
               '|---|---|---|---|']
     for tool in OM_TOOLS:
         lines.append('| %s | %s | %s | %s |' % (
-            tool, _x(paired_factor(runs, om, tool, 'torque')),
-            _x(paired_factor(runs, om, tool, 'ours', 'torque')),
+            tool, _ruled(comparable_factor(runs, om, tool, 'torque')),
+            _ruled(comparable_factor(runs, om, tool, 'ours', 'torque')),
             _success(runs, om, tool, 'torque')))
     lines += ['', '## Q4: Door-Opening, ours against baseline', '',
               'Life: the factor of the mean of 1/D = RUL + 1 (executions a new tool lasts), '
