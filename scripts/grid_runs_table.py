@@ -8,7 +8,7 @@ execution. Markdown on standard output.
 
 Usage::
 
-    env/run.sh python scripts/grid_runs_table.py docs/results/grid_om_e2500
+    env/run.sh python scripts/grid_runs_table.py docs/results/grid_e2500
 """
 
 import argparse

@@ -14,14 +14,14 @@ Door-Opening strategies (Tools 1-2).
 Usage::
 
     env/run.sh python scripts/wrist_validation.py --seeds 3 \
-        --policy ours=out/grid_om_e2500/object_moving_tool1_ours_s0/checkpoint.zip \
-        --policy baseline=out/grid_om_e2500/object_moving_tool1_baseline_s0/checkpoint.zip \
-        --policy ours_tool2=out/grid_om_e2500/object_moving_tool2_ours_s0/checkpoint.zip \
-        --policy baseline_tool2=out/grid_om_e2500/object_moving_tool2_baseline_s0/checkpoint.zip \
+        --policy ours=out/grid_e2500/object_moving_tool1_ours_s0/checkpoint.zip \
+        --policy baseline=out/grid_e2500/object_moving_tool1_baseline_s0/checkpoint.zip \
+        --policy ours_tool2=out/grid_e2500/object_moving_tool2_ours_s0/checkpoint.zip \
+        --policy baseline_tool2=out/grid_e2500/object_moving_tool2_baseline_s0/checkpoint.zip \
         --out docs/fea/wrist_loads.md
 
 (the policies of the Object-Moving grid at E = 2,500, seed 0: ``lifespan-reproduce --out
-out/grid_om_e2500 --timesteps 60000 --episodes 2500 --only 'object_moving_tool[12]_[ob]*'``).
+out/grid_e2500 --timesteps 60000 --episodes 2500 --only 'object_moving_tool[12]_[ob]*'``).
 """
 
 import argparse
