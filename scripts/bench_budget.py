@@ -111,7 +111,7 @@ def main(argv=None) -> int:
     parser.add_argument('--more', type=int, default=300,
                         help='with --resume-from: episodes to train beyond the checkpoint')
     args = parser.parse_args(argv)
-    start = {'in-process': (0, 0), 'graph, one process': (0, 0)}
+    start = (0, 0)              # (episodes, steps) both set-ups resume from
     if args.resume_from:
         ckpt = pathlib.Path(args.resume_from) / 'checkpoint.zip'
         if not ckpt.is_file():
@@ -122,7 +122,7 @@ def main(argv=None) -> int:
                                                         int(c['seed']))
         done, steps = len(state['rows']), int(state['num_timesteps'])
         args.episodes, args.cap = done + args.more, steps + args.cap
-        start = {name: (done, steps) for name in start}
+        start = (done, steps)
     elif not args.task:
         parser.error('--task is required (or --resume-from)')
     out = pathlib.Path(args.out).resolve() / ('%s_%s_%s_s%d%s' % (
@@ -159,7 +159,7 @@ def main(argv=None) -> int:
         time.sleep(1.0)
     print('%s %s %s seed %d, E = %d%s, one run per core, both at once (%s)' % (
         args.task, args.tool, args.method, args.seed, args.episodes,
-        ', from episode %d (%s)' % (start['in-process'][0], args.resume_from)
+        ', from episode %d (%s)' % (start[0], args.resume_from)
         if args.resume_from else '', os.uname().machine))
     print('steps/s: over the whole wall time (start-up included), and from the first '
           'checkpoint to the last write of the episode log (start-up left out)')
@@ -169,7 +169,7 @@ def main(argv=None) -> int:
     rate, steady = {}, {}
     for name, run in dirs.items():
         episodes, steps = _episodes(run)
-        episodes, steps = episodes - start[name][0], steps - start[name][1]
+        episodes, steps = episodes - start[0], steps - start[1]
         rate[name] = steps / wall[name]
         marks = seen[name]
         steady[name] = ((marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0])

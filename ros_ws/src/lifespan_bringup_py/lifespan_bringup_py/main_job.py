@@ -54,7 +54,8 @@ def prepare_tool(tool: str = 'tool1') -> float:
 
     The unit responses go to the disk cache that both graphs' fea_nodes read (the same
     default parameters), so they load it in about a second instead of both computing it
-    at once while they train (33-100 s each on a fresh machine).
+    at once while they train (all six built-in tools: 60.5 s with one BLAS thread on
+    this 2-core machine, busy, on 2026-12-20).
     """
     from lifespan_fea.service import FeaServiceConfig, RulService
     t0 = time.time()

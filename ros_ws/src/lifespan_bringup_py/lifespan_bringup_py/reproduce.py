@@ -40,7 +40,7 @@ import tempfile
 import time
 from typing import Dict, List, Optional, Tuple
 
-from lifespan_policy.report import CONVERGED
+from lifespan_policy.report import CONVERGED, converged
 from lifespan_tools.atomic import atomic_write
 import numpy as np
 
@@ -312,7 +312,7 @@ def comparable_factor(runs: Dict, task: str, tool: str, method: str,
         x, y = a[seed]['rul_mean'], b[seed]['rul_mean']
         factor = x / y if x is not None and y is not None and x > 0 and y > 0 else None
         sa, sb = a[seed]['success_rate'], b[seed]['success_rate']
-        if factor is not None and sa >= CONVERGED and sb >= CONVERGED:
+        if factor is not None and converged(sa, sb):
             out['comparable'].append((seed, factor))
         else:
             out['apart'].append((seed, factor, sa, sb))
@@ -329,7 +329,7 @@ def _comparable(f: Dict) -> str:
     if not v:
         if f['why']:
             return f['why']
-        if any(sa >= CONVERGED and sb >= CONVERGED for _, _, sa, sb in f['apart']):
+        if any(converged(sa, sb) for _, _, sa, sb in f['apart']):
             return 'none defined (where both reach %.0f%%, a mean RUL <= 0)' % (
                 100 * CONVERGED)
         return 'none (no seed where both reach %.0f%%)' % (100 * CONVERGED)

@@ -143,6 +143,11 @@ def _legend_or(ax, empty: str) -> None:
 CONVERGED = 0.9
 
 
+def converged(*success_rates: float) -> bool:
+    """Return whether every method of a seed reached :data:`CONVERGED` success."""
+    return min(success_rates) >= CONVERGED
+
+
 def _bar_factors(methods: Dict) -> List[str]:
     """
     Return one line per method: its mean-RUL factor over baseline, geometric mean over seeds.
@@ -158,8 +163,8 @@ def _bar_factors(methods: Dict) -> List[str]:
         if method == 'baseline':
             continue
         paired = sorted(set(seeds) & set(base))
-        both = [k for k in paired if min(seeds[k]['summary']['success_rate'],
-                                         base[k]['summary']['success_rate']) >= CONVERGED]
+        both = [k for k in paired if converged(seeds[k]['summary']['success_rate'],
+                                               base[k]['summary']['success_rate'])]
         ratios = [r for r in _ratios({k: seeds[k] for k in both}, base, 'rul_mean') if r > 0]
         apart = len(paired) - len(both)
         note = '%d seed%s apart: success < %.0f%%' % (
