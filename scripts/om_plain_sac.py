@@ -1,5 +1,5 @@
 """
-Does plain SB3 SAC collapse on Object-Moving too? The baseline's late collapse, outside the pipeline.
+Plain SB3 SAC on Object-Moving: does the baseline's late collapse happen outside the pipeline?
 
 The grid's baseline (task reward only) collapses late on Tool3 (seeds 1 and 2: training
 success 0.9 and more, then towards 0; evaluation 0.02 and 0.00) and its critic
@@ -50,7 +50,7 @@ def evaluate(model, tool: str, trials: int, seed: int) -> float:
 
 
 def critic_figures(model, start: int) -> dict:
-    """Return the mean Q (min of the twin critics) and reward of the transitions since ``start``."""
+    """Return the mean Q (the twin critics' min) and reward of the transitions since ``start``."""
     buf = model.replay_buffer
     end = buf.buffer_size if buf.full else buf.pos
     if end <= start:
