@@ -1,5 +1,5 @@
 """
-Plain SB3 SAC on Object-Moving: does the baseline's late collapse happen outside the pipeline?
+Plain SB3 SAC on Object-Moving: the baseline's late collapse, outside the pipeline.
 
 The grid's baseline (task reward only) collapses late on Tool3 (seeds 1 and 2: training
 success 0.9 and more, then towards 0; evaluation 0.02 and 0.00) and its critic
