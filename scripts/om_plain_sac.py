@@ -15,10 +15,16 @@ those states (SAC's soft Q adds the discounted bonuses to the rewards, all <= 0 
 and with ``--window-trials N`` the deterministic success of the policy at that moment.
 The last line is the deterministic success over ``--trials`` evaluation episodes.
 
+``--batch-size`` (32, the paper's B) and ``--target-bound`` (none; 0 clamps the target
+critic at the bound of every true value of the task reward) are the two diagnostics of
+the collapse.
+
 Run (one per core)::
 
     env/run.sh python scripts/om_plain_sac.py --tool tool3 --seed 2 \
         --out out/om_plain_sac/tool3_s2.jsonl
+    env/run.sh python scripts/om_plain_sac.py --tool tool3 --seed 2 --batch-size 256 \
+        --window-trials 20 --out out/om_plain_sac/tool3_b256_s2.jsonl
 """
 
 import argparse
@@ -66,6 +72,15 @@ def critic_figures(model, start: int) -> dict:
             'entropy_bonus_mean': float((-alpha * logp).mean())}
 
 
+def bound_target_critic(model, bound: float) -> None:
+    """Clamp every value of ``model``'s target critic at ``bound`` (the Bellman targets)."""
+    forward = model.critic_target.forward
+
+    def clamped(obs, actions):
+        return tuple(q.clamp(max=bound) for q in forward(obs, actions))
+    model.critic_target.forward = clamped
+
+
 class Curve(BaseCallback):
     """One JSON line per window of episodes; stops the run after ``episodes``."""
 
@@ -102,13 +117,19 @@ def main(argv=None) -> None:
     parser.add_argument('--every', type=int, default=250)
     parser.add_argument('--trials', type=int, default=100)
     parser.add_argument('--window-trials', type=int, default=0)
+    parser.add_argument('--batch-size', type=int, default=32, help="the paper's B is 32")
+    parser.add_argument('--target-bound', type=float, default=None,
+                        help='clamp the target critic at this value (0: the bound of every '
+                             'true value of the task reward alone); none by default')
     parser.add_argument('--out', required=True)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     env = gym.make('lifespan/ObjectMoving-v0', tool=args.tool)
-    model = SAC('MlpPolicy', env, batch_size=32, gamma=0.99, learning_starts=200,
+    model = SAC('MlpPolicy', env, batch_size=args.batch_size, gamma=0.99, learning_starts=200,
                 buffer_size=100_000, seed=args.seed, verbose=0,
                 replay_buffer_kwargs={'handle_timeout_termination': True})
+    if args.target_bound is not None:
+        bound_target_critic(model, args.target_bound)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     with open(args.out, 'w') as out:
         def window_eval(m):
@@ -120,6 +141,7 @@ def main(argv=None) -> None:
         model.save(os.path.splitext(args.out)[0] + '.zip')
         row = {'eval_success': evaluate(model, args.tool, args.trials, args.seed),
                'tool': args.tool, 'seed': args.seed, 'episodes': curve.done,
+               'batch_size': args.batch_size, 'target_bound': args.target_bound,
                'timesteps': model.num_timesteps}
         print(json.dumps(row), flush=True)
         out.write(json.dumps(row) + '\n')

@@ -34,6 +34,7 @@ LEARNER_PARAMETERS = {
     'episodes': (0, 'also stop after this many episodes (0: no limit)', (0, 10 ** 9)),
     'learning_starts': (_D.learning_starts, 'random steps before the first update',
                         (0, 10 ** 9)),
+    'batch_size': (_D.batch_size, "SAC's minibatch (the paper's B = 32)", (1, 10 ** 6)),
     'arn_mode': (_D.arn_mode, 'linear (the paper) | log', None),
     'checkpoint_every': (DEFAULT_CHECKPOINT_EVERY, 'episodes between checkpoints',
                          (1, 10 ** 6)),
@@ -59,7 +60,7 @@ class LearnerNode(Node):
             raise ValueError('out_dir must name a folder')
         self.config = TrainConfig(method=p['method'], task=p['task'], tool=p['tool'],
                                   seed=int(p['seed']), learning_starts=int(p['learning_starts']),
-                                  arn_mode=p['arn_mode'])
+                                  batch_size=int(p['batch_size']), arn_mode=p['arn_mode'])
         self.env, self.transport = graph_env(self, p, log=self.get_logger().warning)
 
     def train(self, progress=sys.stderr):

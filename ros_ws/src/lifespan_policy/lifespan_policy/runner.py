@@ -139,6 +139,8 @@ def main(argv=None) -> int:
     parser.add_argument('--episodes', type=int, default=0,
                         help='stop after this many episodes too (0: no limit)')
     parser.add_argument('--learning-starts', type=int, default=d.learning_starts)
+    parser.add_argument('--batch-size', type=int, default=d.batch_size,
+                        help="SAC's minibatch (the paper's B = 32)")
     parser.add_argument('--arn-mode', choices=('linear', 'log'), default=d.arn_mode)
     parser.add_argument('--checkpoint-every', type=int, default=DEFAULT_CHECKPOINT_EVERY,
                         help='episodes')
@@ -159,9 +161,13 @@ def main(argv=None) -> int:
         overrides = env_overrides(args.env)
     except ValueError as exc:
         parser.error(str(exc))
-    config = TrainConfig(method=args.method, task=args.task, tool=args.tool, seed=args.seed,
-                         learning_starts=args.learning_starts, arn_mode=args.arn_mode,
-                         env_overrides=overrides, fea_model=args.fea_model)
+    try:
+        config = TrainConfig(method=args.method, task=args.task, tool=args.tool,
+                             seed=args.seed, batch_size=args.batch_size,
+                             learning_starts=args.learning_starts, arn_mode=args.arn_mode,
+                             env_overrides=overrides, fea_model=args.fea_model)
+    except ValueError as exc:
+        parser.error(str(exc))
     try:
         run(config, args.timesteps, args.out, args.checkpoint_every, args.resume,
             episodes=args.episodes, tensorboard=args.tensorboard,

@@ -89,6 +89,11 @@ class TrainConfig:
             raise ValueError('method must be one of %s, got %r' % (METHODS, self.method))
         if self.task not in TASKS:
             raise ValueError('task must be one of %s, got %r' % (TASKS, self.task))
+        for name in ('batch_size', 'buffer_size'):
+            if int(getattr(self, name)) < 1:
+                raise ValueError('%s must be >= 1, got %r' % (name, getattr(self, name)))
+        if self.learning_starts < 0:
+            raise ValueError('learning_starts must be >= 0, got %r' % self.learning_starts)
         if self.env_overrides:
             import dataclasses
             from lifespan_sim.tasks import task_entry

@@ -54,3 +54,21 @@ def test_env_overrides_from_the_command_line_are_parsed_and_checked():
     with pytest.raises(ValueError, match="'tool'"):
         TrainConfig(task='door_opening', env_overrides={'tool': 'tool2'})
     assert TrainConfig(task='door_opening', env_overrides={'success_extra': 6.0})
+
+
+def test_the_minibatch_reaches_sac_and_bad_sizes_are_refused(tmp_path, capsys):
+    from lifespan_policy.runner import main
+    from lifespan_policy.train import make_env, make_sac
+    config = TrainConfig(batch_size=64, learning_starts=0)
+    env = make_env(config)
+    try:
+        assert make_sac(config, env).batch_size == 64
+    finally:
+        env.close()
+    for field, value in (('batch_size', 0), ('buffer_size', 0), ('learning_starts', -1)):
+        with pytest.raises(ValueError, match=field):
+            TrainConfig(**{field: value})
+    with pytest.raises(SystemExit) as exit_:
+        main(['--out', str(tmp_path / 'run'), '--batch-size', '0'])
+    assert exit_.value.code == 2 and 'batch_size must be >= 1' in capsys.readouterr().err
+    assert not (tmp_path / 'run').exists()
