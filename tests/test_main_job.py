@@ -22,7 +22,8 @@ def test_the_main_job_writes_its_report_and_resumes(tmp_path):
     summary = tmp_path / 'report' / 'summary.md'
     assert 'Report: %s' % summary in proc.stdout
     text = summary.read_text()
-    assert '| success rate |' in text and 'ours against baseline' in text
+    assert '| success rate |' in text
+    assert 'Tool life, ours against baseline' in text or 'No comparable factor' in text
     for image in re.findall(r'\]\(([^)]+\.png)\)', text):
         assert (summary.parent / image).stat().st_size > 10_000, image
     assert {'contact_ours.png', 'contact_baseline.png', 'outcomes.png', 'rul_bars.png',
@@ -64,3 +65,31 @@ def test_the_default_budget_is_the_papers_e_and_a_step_budget_given_alone_is_kep
     assert (steps.episodes, steps.timesteps) == (0, 15000)
     both = main_job.parse_args(['--episodes', '100', '--timesteps', '5000'])
     assert (both.episodes, both.timesteps) == (100, 5000)
+
+
+def _table(ours_success, baseline_success):
+    """Return a report table of the two policies (the fields headline reads)."""
+    def figures(success, rul):
+        return {key: {'mean': value} for key, value in (
+            ('success_rate', success), ('rul_geomean', rul), ('rul_median', rul),
+            ('rul_mean', rul), ('task_measure_mean', 0.03), ('broke_in_one_execution', 0))}
+    imp = {key: {'mean': 50.0} for key in ('rul_mean', 'rul_median', 'rul_geomean')}
+    imp['success_points'] = {'mean': 100 * (ours_success - baseline_success)}
+    return {'object_moving/tool1': {
+        'methods': {'ours': figures(ours_success, 100.0),
+                    'baseline': figures(baseline_success, 2.0)},
+        'improvement_vs_baseline': {'ours': imp}}}
+
+
+def test_the_headline_factor_obeys_the_reports_convergence_rule():
+    """Both at >= 90%: the factor is the headline; one below: stated apart, with both rates."""
+    from lifespan_bringup_py.main_job import headline
+    both = '\n'.join(headline(_table(0.98, 0.90)))
+    assert 'Tool life, ours against baseline: **50×** (mean RUL)' in both
+    assert 'No comparable factor' not in both
+    short = '\n'.join(headline(_table(0.98, 0.78)))
+    assert 'Tool life, ours against baseline' not in short
+    assert 'No comparable factor: baseline below 90% success (ours 0.98, baseline 0.78)' in short
+    assert 'Apart: 50× (mean RUL)' in short and 'success +20 points' in short
+    neither = '\n'.join(headline(_table(0.10, 0.00)))
+    assert 'ours and baseline below 90%' in neither

@@ -140,7 +140,13 @@ def evaluate(out: pathlib.Path, trials: int) -> None:
 
 
 def headline(table: dict) -> list:
-    """Return the summary's first lines: the two policies' figures and the factor."""
+    """
+    Return the summary's first lines: the two policies' figures and the factor.
+
+    The factor is the headline only where both policies reach the report's convergence
+    rule (:data:`lifespan_policy.report.CONVERGED`); otherwise it is stated apart.
+    """
+    from lifespan_policy.report import CONVERGED, converged
     entry = table['object_moving/tool1']
     m = entry['methods']
     imp = entry['improvement_vs_baseline'].get('ours')
@@ -157,11 +163,22 @@ def headline(table: dict) -> list:
         a, b = fig('ours', key), fig('baseline', key)
         lines.append('| %s | %s | %s |' % (text, style % a if a is not None else '–',
                                            style % b if b is not None else '–'))
-    if imp:
-        lines += ['', 'Tool life, ours against baseline: **%.3g×** (mean RUL), %.3g× (median),'
-                  ' %.3g× (geometric mean); success %+.0f points.' % (
-                      imp['rul_mean']['mean'], imp['rul_median']['mean'],
-                      imp['rul_geomean']['mean'], imp['success_points']['mean'])]
+    if not imp:
+        return lines
+    factors = '%.3g× (mean RUL), %.3g× (median), %.3g× (geometric mean); success %+.0f points' % (
+        imp['rul_mean']['mean'], imp['rul_median']['mean'], imp['rul_geomean']['mean'],
+        imp['success_points']['mean'])
+    rates = {name: fig(name, 'success_rate') for name in METHODS}
+    short = [name for name, r in rates.items() if r is None or not converged(r)]
+    if not short:
+        lines += ['', 'Tool life, ours against baseline: **%s.' % factors.replace('×', '×**', 1)]
+        return lines
+    lines += ['', 'No comparable factor: %s below %.0f%% success (%s), so the ratio of lives '
+              'also measures which policy finished the task (the life reward is paid on '
+              "success only; the report's rule, as in rul_bars.png). Apart: %s." % (
+                  ' and '.join(short), 100 * CONVERGED,
+                  ', '.join('%s %s' % (name, '–' if r is None else '%.2f' % r)
+                            for name, r in rates.items()), factors)]
     return lines
 
 
