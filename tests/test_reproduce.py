@@ -48,6 +48,28 @@ def test_door_task_overrides_and_an_episode_budget_name_and_reach_the_runs():
     assert stop.value.code == 2
 
 
+def test_another_minibatch_names_every_run_and_never_shares_a_report_with_the_papers():
+    runs = reproduce.paper_grid(seeds=1, door_env=('success_extra=6',), batch_size=256)
+    om = [r for r in runs if r.task == 'object_moving']
+    door = [r for r in runs if r.task == 'door_opening']
+    assert all(r.name.endswith('_b256_s0') and r.train_args()[-2:] == ['--batch-size', '256']
+               for r in om)
+    assert all(r.name.endswith('_success_extra6_b256_s0') for r in door)
+    assert all(r.train_args()[-4:] == ['--env', 'success_extra=6', '--batch-size', '256']
+               for r in door)
+    paper = reproduce.paper_grid(seeds=1, batch_size=32)
+    assert all('--batch-size' not in r.train_args() and r.variant == ('', ()) for r in paper)
+    with pytest.raises(ValueError, match='batch_size'):
+        reproduce.paper_grid(batch_size=0)
+    from lifespan_policy.report import group
+    config = {'task': 'object_moving', 'tool': 'tool3', 'method': 'baseline', 'seed': 1,
+              'batch_size': 32}
+    with pytest.raises(ValueError, match='tool3 baseline seed 1 .they differ in batch_size'):
+        group([{'config': config}, {'config': dict(config, batch_size=256)}])
+    assert list(group([{'config': config}, {'config': dict(config, seed=2)}])[
+        ('object_moving', 'tool3')]['baseline']) == [1, 2]
+
+
 def test_local_pool_then_resume(tmp_path):
     runs = _tiny(0)
     lines = []

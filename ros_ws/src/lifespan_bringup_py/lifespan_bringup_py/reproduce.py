@@ -41,6 +41,7 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from lifespan_policy.report import CONVERGED, converged
+from lifespan_policy.train import TrainConfig
 from lifespan_tools.atomic import atomic_write
 import numpy as np
 
@@ -48,6 +49,8 @@ OM_TOOLS = ('tool1', 'tool2', 'tool3', 'tool4')
 OM_METHODS = ('ours', 'baseline', 'static', 'torque')
 DOOR_TOOLS = ('tool1', 'tool2')
 DOOR_METHODS = ('ours', 'baseline')
+#: the paper's minibatch B (its parameter table; TrainConfig's default)
+PAPER_BATCH = TrainConfig.batch_size
 #: the paper's figures (Q1-Q4): improvement of ours over baseline in mean RUL
 PAPER = {'object_moving': '1.33-8.01x across Tools 1-4',
          ('door_opening', 'tool1'): 4.61, ('door_opening', 'tool2'): 6.49}
@@ -102,7 +105,8 @@ def env_variant(overrides: Tuple[str, ...]) -> Tuple[str, Tuple[str, ...]]:
 def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int = 20_000,
                door_episodes: int = 2_500, om_tools=OM_TOOLS, om_methods=OM_METHODS,
                door_tools=DOOR_TOOLS, door_methods=DOOR_METHODS,
-               door_env: Tuple[str, ...] = (), om_episodes: Optional[int] = None) -> List[Run]:
+               door_env: Tuple[str, ...] = (), om_episodes: Optional[int] = None,
+               batch_size: int = PAPER_BATCH) -> List[Run]:
     """
     Return the grid's runs, seed by seed (see the module docstring).
 
@@ -110,17 +114,27 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
         ``success_extra=6``); the door runs' names then carry them (:func:`env_variant`).
     :param om_episodes: an Object-Moving episode budget (the paper's E) beside the steps;
         a run stops at whichever comes first.
+    :param batch_size: SAC's minibatch of every run; another than the paper's B = 32
+        names the runs after it (``_b256``), so they never share a folder with the paper's.
     """
     if seeds < 1:
         raise ValueError('seeds must be >= 1, got %d' % seeds)
+    if batch_size < 1:
+        raise ValueError('batch_size must be >= 1, got %d' % batch_size)
     om = ('--timesteps', str(om_timesteps))
     if om_episodes is not None:
         om += ('--episodes', str(om_episodes))
     door = ('--timesteps', str(door_timesteps), '--episodes', str(door_episodes))
+    om_variant = ('', ())
+    if batch_size != PAPER_BATCH:
+        om_variant = ('b%d' % batch_size, ('--batch-size', str(batch_size)))
     door_variant = env_variant(tuple(door_env))
+    door_variant = ('_'.join(n for n in (door_variant[0], om_variant[0]) if n),
+                    door_variant[1] + om_variant[1])
     runs = []
     for seed in range(seeds):
-        runs += [Run('object_moving', t, m, seed, om) for t in om_tools for m in om_methods]
+        runs += [Run('object_moving', t, m, seed, om, om_variant) for t in om_tools
+                 for m in om_methods]
         runs += [Run('door_opening', t, m, seed, door, door_variant) for t in door_tools
                  for m in door_methods]
     return runs
@@ -448,6 +462,9 @@ def main(argv=None) -> int:
     parser.add_argument('--door-env', action='append', default=[], metavar='FIELD=VALUE',
                         help='a door task override for lifespan-train --env (repeatable), '
                              'e.g. success_extra=6; the runs are named after it')
+    parser.add_argument('--batch-size', type=int, default=PAPER_BATCH,
+                        help="SAC's minibatch of every run (the paper's B = 32; another "
+                             'names the runs after it, e.g. _b256)')
     parser.add_argument('--trials', type=int, default=100, help='evaluation trials per run')
     parser.add_argument('--only', default='*', help='fnmatch pattern over run names')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
@@ -463,7 +480,7 @@ def main(argv=None) -> int:
     try:
         runs = [r for r in paper_grid(args.seeds, args.timesteps, args.door_timesteps,
                                       args.door_episodes, door_env=tuple(args.door_env),
-                                      om_episodes=args.episodes)
+                                      om_episodes=args.episodes, batch_size=args.batch_size)
                 if fnmatch.fnmatch(r.name, args.only)]
     except ValueError as exc:
         parser.error(str(exc))

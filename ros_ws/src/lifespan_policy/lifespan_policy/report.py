@@ -52,11 +52,25 @@ def label(config: Dict) -> str:
 
 
 def group(reports: List[Dict]) -> Dict:
-    """Return {(task, tool): {method: {seed: report}}}."""
+    """
+    Return {(task, tool): {method: {seed: report}}}.
+
+    Two runs of one task, tool, method and seed that differ in another setting (the
+    minibatch, a task override) would average as one: refused (ValueError), as their
+    figures belong in reports of their own.
+    """
     out = {}
     for r in reports:
         c = r['config']
-        out.setdefault((c['task'], c['tool']), {}).setdefault(label(c), {})[c['seed']] = r
+        seeds = out.setdefault((c['task'], c['tool']), {}).setdefault(label(c), {})
+        if c['seed'] in seeds:
+            other = seeds[c['seed']]['config']
+            differ = sorted(k for k in set(c) | set(other) if c.get(k) != other.get(k))
+            raise ValueError('two runs of %s %s %s seed %d (they differ in %s): report them '
+                             'from separate folders' % (c['task'], c['tool'], label(c),
+                                                        c['seed'], ', '.join(differ) or
+                                                        'nothing'))
+        seeds[c['seed']] = r
     return out
 
 
