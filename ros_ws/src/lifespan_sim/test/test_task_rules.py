@@ -3,7 +3,8 @@ One Task for sim and robot: the envs' episodes are those recorded before the rul
 
 ``data/reference_episodes.json`` holds three episodes per task recorded with the envs as
 they were before :mod:`lifespan_sim.tasks` took over their reward, success and
-truncation (same seeds, same action stream); today's envs must give them bit for bit.
+truncation (same seeds, same action stream); today's envs must give them bit for bit,
+but for the last digits of the flange force, which follow the CPU (:data:`WRENCH_TOL_N`).
 Re-recorded once since, for a deliberate physics-side change: the closed-form inverse
 kinematics (:func:`lifespan_sim.ur5e.nearest_ik`) replaced the Newton iterations, whose
 answers it matches to 2e-7 rad; against the old recording the episodes kept their lengths
@@ -48,10 +49,24 @@ def record(task: str):
     return episodes
 
 
+#: How far the step's flange force may move from the recording (N). It is a float64 mean
+#: over the step's substeps, and its last digits follow the CPU: on a 2-core AMD EPYC
+#: machine (2026-12-21) it differed by up to 7.8e-13 N (largest 90 N) from the recording
+#: of another machine, while every observation, reward and flag was bit for bit.
+WRENCH_TOL_N = 1e-9
+
+
 @pytest.mark.parametrize('task', sorted(ENV_IDS))
 def test_the_envs_give_the_recorded_episodes_bit_for_bit(task):
+    """Observations, rewards and flags bit for bit; the flange force to WRENCH_TOL_N."""
     reference = json.loads(REFERENCE.read_text())[task]
-    assert json.dumps(record(task)) == json.dumps(reference)
+    episodes = record(task)
+    assert [len(e) for e in episodes] == [len(e) for e in reference]
+    for got, want in zip(episodes, reference):
+        assert got[0] == want[0]                                  # the reset's observation
+        for row, recorded in zip(got[1:], want[1:]):
+            assert json.dumps(row[:5]) == json.dumps(recorded[:5])
+            assert abs(row[5] - recorded[5]) <= WRENCH_TOL_N, (row[5], recorded[5])
 
 
 def test_the_recorded_door_episodes_include_a_success():
