@@ -15,9 +15,8 @@ those states (SAC's soft Q adds the discounted bonuses to the rewards, all <= 0 
 and with ``--window-trials N`` the deterministic success of the policy at that moment.
 The last line is the deterministic success over ``--trials`` evaluation episodes.
 
-``--batch-size`` (32, the paper's B) and ``--target-bound`` (none; 0 clamps the target
-critic at the bound of every true value of the task reward) are the two diagnostics of
-the collapse.
+``--batch-size`` (32, the paper's B) is the diagnostic of the collapse tried here; the
+bound on the target critic is ``scripts/critic_bound.py``'s.
 
 Run (one per core)::
 
@@ -72,15 +71,6 @@ def critic_figures(model, start: int) -> dict:
             'entropy_bonus_mean': float((-alpha * logp).mean())}
 
 
-def bound_target_critic(model, bound: float) -> None:
-    """Clamp every value of ``model``'s target critic at ``bound`` (the Bellman targets)."""
-    forward = model.critic_target.forward
-
-    def clamped(obs, actions):
-        return tuple(q.clamp(max=bound) for q in forward(obs, actions))
-    model.critic_target.forward = clamped
-
-
 class Curve(BaseCallback):
     """One JSON line per window of episodes; stops the run after ``episodes``."""
 
@@ -118,9 +108,6 @@ def main(argv=None) -> None:
     parser.add_argument('--trials', type=int, default=100)
     parser.add_argument('--window-trials', type=int, default=0)
     parser.add_argument('--batch-size', type=int, default=32, help="the paper's B is 32")
-    parser.add_argument('--target-bound', type=float, default=None,
-                        help='clamp the target critic at this value (0: the bound of every '
-                             'true value of the task reward alone); none by default')
     parser.add_argument('--out', required=True)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -128,8 +115,6 @@ def main(argv=None) -> None:
     model = SAC('MlpPolicy', env, batch_size=args.batch_size, gamma=0.99, learning_starts=200,
                 buffer_size=100_000, seed=args.seed, verbose=0,
                 replay_buffer_kwargs={'handle_timeout_termination': True})
-    if args.target_bound is not None:
-        bound_target_critic(model, args.target_bound)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     with open(args.out, 'w') as out:
         def window_eval(m):
@@ -141,7 +126,7 @@ def main(argv=None) -> None:
         model.save(os.path.splitext(args.out)[0] + '.zip')
         row = {'eval_success': evaluate(model, args.tool, args.trials, args.seed),
                'tool': args.tool, 'seed': args.seed, 'episodes': curve.done,
-               'batch_size': args.batch_size, 'target_bound': args.target_bound,
+               'batch_size': args.batch_size,
                'timesteps': model.num_timesteps}
         print(json.dumps(row), flush=True)
         out.write(json.dumps(row) + '\n')

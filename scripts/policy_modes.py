@@ -5,7 +5,7 @@ A trained run's policy with deterministic and with sampled actions, on the same 
 policy that succeeds in training (sampled actions) can fail deterministically when the
 mean saturates the action bound. This runs ``--trials`` Object-Moving trials of a run's
 ``checkpoint.zip`` both ways (task only, no FEA) and prints the success of each and the
-share of deterministic action components at the bound (|a| > 0.99).
+share of action components at the bound (|a| > 0.99) in each mode.
 
 Run::
 

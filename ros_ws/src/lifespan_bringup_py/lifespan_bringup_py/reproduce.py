@@ -125,15 +125,15 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
     if om_episodes is not None:
         om += ('--episodes', str(om_episodes))
     door = ('--timesteps', str(door_timesteps), '--episodes', str(door_episodes))
-    om_variant = ('', ())
+    batch_variant = ('', ())
     if batch_size != PAPER_BATCH:
-        om_variant = ('b%d' % batch_size, ('--batch-size', str(batch_size)))
+        batch_variant = ('b%d' % batch_size, ('--batch-size', str(batch_size)))
     door_variant = env_variant(tuple(door_env))
-    door_variant = ('_'.join(n for n in (door_variant[0], om_variant[0]) if n),
-                    door_variant[1] + om_variant[1])
+    door_variant = ('_'.join(n for n in (door_variant[0], batch_variant[0]) if n),
+                    door_variant[1] + batch_variant[1])
     runs = []
     for seed in range(seeds):
-        runs += [Run('object_moving', t, m, seed, om, om_variant) for t in om_tools
+        runs += [Run('object_moving', t, m, seed, om, batch_variant) for t in om_tools
                  for m in om_methods]
         runs += [Run('door_opening', t, m, seed, door, door_variant) for t in door_tools
                  for m in door_methods]

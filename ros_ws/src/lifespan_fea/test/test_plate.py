@@ -208,7 +208,7 @@ def test_the_fast_plate_estimate_is_the_exact_bending_reference(plate_model):
         # damage is an 8th power of stresses summed from in-plane and bending columns in
         # another order on each path, and the last digits follow the CPU: on a 2-core AMD
         # EPYC machine (2026-12-21) Tool2's element 15 differed by 6.0e-8 of itself
-        # (2.3e-8 of the largest), on the machines before by less than 1e-8. A pruning or
+        # (2.3e-8 of the largest); on the machines before, rtol 1e-8 passed. A pruning or
         # face error moves a damage by its whole size.
         assert np.allclose(full.element_damage, exact.combined, rtol=1e-6,
                            atol=1e-9 * exact.combined.max())
