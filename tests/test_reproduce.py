@@ -12,6 +12,7 @@ import json
 import os
 
 from lifespan_bringup_py import reproduce
+from lifespan_policy.train import TrainConfig
 import numpy as np
 import pytest
 
@@ -68,6 +69,27 @@ def test_another_minibatch_names_every_run_and_never_shares_a_report_with_the_pa
         group([{'config': config}, {'config': dict(config, batch_size=256)}])
     assert list(group([{'config': config}, {'config': dict(config, seed=2)}])[
         ('object_moving', 'tool3')]['baseline']) == [1, 2]
+
+
+def test_another_step_or_polyak_factor_names_the_runs_after_it():
+    runs = reproduce.paper_grid(seeds=1, learning_rate=1e-4, tau=0.001)
+    assert runs and all(
+        r.name.endswith('_lr0.0001_tau0.001_s0')
+        and r.train_args()[-4:] == ['--learning-rate', '0.0001', '--tau', '0.001']
+        for r in runs if r.task == 'object_moving')
+    assert reproduce.sac_variant(256, 1e-4) == (
+        'b256_lr0.0001', ('--batch-size', '256', '--learning-rate', '0.0001'))
+    assert reproduce.sac_variant() == ('', ())
+    assert reproduce.sac_variant(learning_rate=TrainConfig.learning_rate,
+                                 tau=TrainConfig.tau) == ('', ())
+    for kwargs, field in (({'learning_rate': 0.0}, 'learning_rate'),
+                          ({'learning_rate': float('nan')}, 'learning_rate'),
+                          ({'tau': 1.5}, 'tau'), ({'tau': -0.1}, 'tau')):
+        with pytest.raises(ValueError, match=field):
+            reproduce.paper_grid(**kwargs)
+    with pytest.raises(SystemExit) as stop:
+        reproduce.main(['--tau', '0', '--list'])
+    assert stop.value.code == 2
 
 
 def test_local_pool_then_resume(tmp_path):

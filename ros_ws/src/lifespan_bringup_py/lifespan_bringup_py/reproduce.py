@@ -32,6 +32,7 @@ import concurrent.futures
 import dataclasses
 import fnmatch
 import json
+import math
 import os
 import pathlib
 import subprocess
@@ -51,6 +52,8 @@ DOOR_TOOLS = ('tool1', 'tool2')
 DOOR_METHODS = ('ours', 'baseline')
 #: the paper's minibatch B (its parameter table; TrainConfig's default)
 PAPER_BATCH = TrainConfig.batch_size
+#: SAC's step and Polyak factor of the grid (the paper gives none: SB3's defaults).
+DEFAULT_LR, DEFAULT_TAU = TrainConfig.learning_rate, TrainConfig.tau
 #: the paper's figures (Q1-Q4): improvement of ours over baseline in mean RUL
 PAPER = {'object_moving': '1.33-8.01x across Tools 1-4',
          ('door_opening', 'tool1'): 4.61, ('door_opening', 'tool2'): 6.49}
@@ -102,11 +105,36 @@ def env_variant(overrides: Tuple[str, ...]) -> Tuple[str, Tuple[str, ...]]:
     return '_'.join(name), tuple(args)
 
 
+def sac_variant(batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
+                tau: float = DEFAULT_TAU) -> Tuple[str, Tuple[str, ...]]:
+    """
+    Return the :attr:`Run.variant` of SAC settings that differ from the grid's defaults.
+
+    ``sac_variant(256, 1e-4)`` gives ``('b256_lr0.0001', ('--batch-size', '256',
+    '--learning-rate', '0.0001'))``; the defaults give ``('', ())``.
+    """
+    if batch_size < 1:
+        raise ValueError('batch_size must be >= 1, got %d' % batch_size)
+    for name, value, high in (('learning_rate', learning_rate, float('inf')),
+                              ('tau', tau, 1.0)):
+        if not (math.isfinite(value) and 0 < value <= high):
+            raise ValueError('%s must be in (0, %g], got %r' % (name, high, value))
+    names, args = [], []
+    for tag, flag, value, default in (('b', '--batch-size', batch_size, PAPER_BATCH),
+                                      ('lr', '--learning-rate', learning_rate, DEFAULT_LR),
+                                      ('tau', '--tau', tau, DEFAULT_TAU)):
+        if value != default:
+            names.append('%s%s' % (tag, repr(value)))
+            args += [flag, repr(value)]
+    return '_'.join(names), tuple(args)
+
+
 def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int = 20_000,
                door_episodes: int = 2_500, om_tools=OM_TOOLS, om_methods=OM_METHODS,
                door_tools=DOOR_TOOLS, door_methods=DOOR_METHODS,
                door_env: Tuple[str, ...] = (), om_episodes: Optional[int] = None,
-               batch_size: int = PAPER_BATCH) -> List[Run]:
+               batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
+               tau: float = DEFAULT_TAU) -> List[Run]:
     """
     Return the grid's runs, seed by seed (see the module docstring).
 
@@ -116,18 +144,18 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
         a run stops at whichever comes first.
     :param batch_size: SAC's minibatch of every run; another than the paper's B = 32
         names the runs after it (``_b256``), so they never share a folder with the paper's.
+    :param learning_rate: SAC's Adam step of every run; another than the default names
+        the runs after it (``_lr0.0001``).
+    :param tau: the target critics' Polyak factor; another than the default names the
+        runs after it (``_tau0.001``).
     """
     if seeds < 1:
         raise ValueError('seeds must be >= 1, got %d' % seeds)
-    if batch_size < 1:
-        raise ValueError('batch_size must be >= 1, got %d' % batch_size)
     om = ('--timesteps', str(om_timesteps))
     if om_episodes is not None:
         om += ('--episodes', str(om_episodes))
     door = ('--timesteps', str(door_timesteps), '--episodes', str(door_episodes))
-    batch_variant = ('', ())
-    if batch_size != PAPER_BATCH:
-        batch_variant = ('b%d' % batch_size, ('--batch-size', str(batch_size)))
+    batch_variant = sac_variant(batch_size, learning_rate, tau)
     door_variant = env_variant(tuple(door_env))
     door_variant = ('_'.join(n for n in (door_variant[0], batch_variant[0]) if n),
                     door_variant[1] + batch_variant[1])
@@ -465,6 +493,10 @@ def main(argv=None) -> int:
     parser.add_argument('--batch-size', type=int, default=PAPER_BATCH,
                         help="SAC's minibatch of every run (the paper's B = 32; another "
                              'names the runs after it, e.g. _b256)')
+    parser.add_argument('--learning-rate', type=float, default=DEFAULT_LR,
+                        help="SAC's Adam step of every run (another names the runs after it)")
+    parser.add_argument('--tau', type=float, default=DEFAULT_TAU,
+                        help="the target critics' Polyak factor of every run (likewise)")
     parser.add_argument('--trials', type=int, default=100, help='evaluation trials per run')
     parser.add_argument('--only', default='*', help='fnmatch pattern over run names')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
@@ -480,7 +512,8 @@ def main(argv=None) -> int:
     try:
         runs = [r for r in paper_grid(args.seeds, args.timesteps, args.door_timesteps,
                                       args.door_episodes, door_env=tuple(args.door_env),
-                                      om_episodes=args.episodes, batch_size=args.batch_size)
+                                      om_episodes=args.episodes, batch_size=args.batch_size,
+                                      learning_rate=args.learning_rate, tau=args.tau)
                 if fnmatch.fnmatch(r.name, args.only)]
     except ValueError as exc:
         parser.error(str(exc))

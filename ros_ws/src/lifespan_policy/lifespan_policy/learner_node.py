@@ -35,6 +35,9 @@ LEARNER_PARAMETERS = {
     'learning_starts': (_D.learning_starts, 'random steps before the first update',
                         (0, 10 ** 9)),
     'batch_size': (_D.batch_size, "SAC's minibatch (the paper's B = 32)", (1, 10 ** 6)),
+    'learning_rate': (_D.learning_rate, "Adam's step of SAC's networks and entropy "
+                      'coefficient (the paper gives none)', (1e-8, 1.0)),
+    'tau': (_D.tau, "the target critics' Polyak factor (the paper gives none)", (1e-6, 1.0)),
     'arn_mode': (_D.arn_mode, 'linear (the paper) | log', None),
     'checkpoint_every': (DEFAULT_CHECKPOINT_EVERY, 'episodes between checkpoints',
                          (1, 10 ** 6)),
@@ -60,7 +63,9 @@ class LearnerNode(Node):
             raise ValueError('out_dir must name a folder')
         self.config = TrainConfig(method=p['method'], task=p['task'], tool=p['tool'],
                                   seed=int(p['seed']), learning_starts=int(p['learning_starts']),
-                                  batch_size=int(p['batch_size']), arn_mode=p['arn_mode'])
+                                  batch_size=int(p['batch_size']), arn_mode=p['arn_mode'],
+                                  learning_rate=float(p['learning_rate']),
+                                  tau=float(p['tau']))
         self.env, self.transport = graph_env(self, p, log=self.get_logger().warning)
 
     def train(self, progress=sys.stderr):

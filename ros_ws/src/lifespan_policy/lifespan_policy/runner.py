@@ -141,6 +141,10 @@ def main(argv=None) -> int:
     parser.add_argument('--learning-starts', type=int, default=d.learning_starts)
     parser.add_argument('--batch-size', type=int, default=d.batch_size,
                         help="SAC's minibatch (the paper's B = 32)")
+    parser.add_argument('--learning-rate', type=float, default=d.learning_rate,
+                        help="Adam's step of SAC's networks and entropy coefficient")
+    parser.add_argument('--tau', type=float, default=d.tau,
+                        help="the target critics' Polyak factor")
     parser.add_argument('--arn-mode', choices=('linear', 'log'), default=d.arn_mode)
     parser.add_argument('--checkpoint-every', type=int, default=DEFAULT_CHECKPOINT_EVERY,
                         help='episodes')
@@ -165,6 +169,7 @@ def main(argv=None) -> int:
         config = TrainConfig(method=args.method, task=args.task, tool=args.tool,
                              seed=args.seed, batch_size=args.batch_size,
                              learning_starts=args.learning_starts, arn_mode=args.arn_mode,
+                             learning_rate=args.learning_rate, tau=args.tau,
                              env_overrides=overrides, fea_model=args.fea_model)
     except ValueError as exc:
         parser.error(str(exc))

@@ -60,6 +60,9 @@ class TrainConfig:
         ``handle_timeout_termination``); None: the task's default, True for Object-Moving
         and False for Door-Opening, whose T = 6 ends the task (see
         :attr:`time_limit_bootstrap`).
+    :param learning_rate: Adam's step of the actor, the critics and the entropy
+        coefficient (the paper gives none; SB3's default 3e-4).
+    :param tau: the target critics' Polyak factor (the paper gives none; SB3's 0.005).
     :param fea_model: the FEA model of the in-process RUL, ``'plane_stress'`` (the paper's)
         or ``'plate'`` (with bending; :attr:`lifespan_fea.rul.FeaConfig.model`). On the
         graph path fea_node's ``model`` parameter decides.
@@ -74,6 +77,8 @@ class TrainConfig:
     gamma_b: Optional[float] = None
     learning_starts: int = 200
     buffer_size: int = 100_000
+    learning_rate: float = 3e-4
+    tau: float = 0.005
     arn_mode: str = 'linear'
     rul_cap: float = RUL_CAP
     sac_kwargs: Dict = field(default_factory=dict)
@@ -92,6 +97,10 @@ class TrainConfig:
         for name in ('batch_size', 'buffer_size'):
             if int(getattr(self, name)) < 1:
                 raise ValueError('%s must be >= 1, got %r' % (name, getattr(self, name)))
+        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ValueError('learning_rate must be finite and > 0, got %r' % self.learning_rate)
+        if not (math.isfinite(self.tau) and 0 < self.tau <= 1):
+            raise ValueError('tau must be in (0, 1], got %r' % self.tau)
         if self.learning_starts < 0:
             raise ValueError('learning_starts must be >= 0, got %r' % self.learning_starts)
         if self.env_overrides:
@@ -168,6 +177,7 @@ def make_sac(config: TrainConfig, env):
     from stable_baselines3 import SAC
     kwargs = {'batch_size': config.batch_size, 'gamma': config.gamma,
               'learning_starts': config.learning_starts, 'buffer_size': config.buffer_size,
+              'learning_rate': config.learning_rate, 'tau': config.tau,
               'seed': config.seed, 'replay_buffer_class': LifespanReplayBuffer,
               'replay_buffer_kwargs': buffer_kwargs(config), 'verbose': 0}
     kwargs.update(TASK_SAC_OPTIONS.get(config.task, {}))

@@ -59,13 +59,18 @@ def test_env_overrides_from_the_command_line_are_parsed_and_checked():
 def test_the_minibatch_reaches_sac_and_bad_sizes_are_refused(tmp_path, capsys):
     from lifespan_policy.runner import main
     from lifespan_policy.train import make_env, make_sac
-    config = TrainConfig(batch_size=64, learning_starts=0)
+    config = TrainConfig(batch_size=64, learning_starts=0, learning_rate=1e-4, tau=0.002)
     env = make_env(config)
     try:
-        assert make_sac(config, env).batch_size == 64
+        sac = make_sac(config, env)
+        assert sac.batch_size == 64 and sac.tau == 0.002
+        for optimizer in (sac.actor.optimizer, sac.critic.optimizer, sac.ent_coef_optimizer):
+            assert [g['lr'] for g in optimizer.param_groups] == [1e-4]
     finally:
         env.close()
-    for field, value in (('batch_size', 0), ('buffer_size', 0), ('learning_starts', -1)):
+    for field, value in (('batch_size', 0), ('buffer_size', 0), ('learning_starts', -1),
+                         ('learning_rate', 0.0), ('learning_rate', float('inf')),
+                         ('tau', 0.0), ('tau', 1.01)):
         with pytest.raises(ValueError, match=field):
             TrainConfig(**{field: value})
     with pytest.raises(SystemExit) as exit_:
