@@ -4,7 +4,10 @@ Simulator cost per step next to one SAC update (batch 32), measured in the same 
 For both tasks: env steps/s and physics substeps/s with contact recording (random actions
 around a task-solving direction), the share of a step spent in pybullet's physics alone,
 then a stable-baselines3 SAC (default MLP, CPU, one torch thread) gradient step on a batch
-of 32. Run: env/run.sh python scripts/sim_bench.py
+of 32. Each task's env is timed with the tool-floor pair always on (``floor_guard``
+off, as before 2026-12-22) and filtered while the tool is far above the floor (the
+default, :meth:`~lifespan_sim.base.ToolTaskEnv._guard_floor`), alternately, twice each;
+the faster of each pair of runs is printed. Run: env/run.sh python scripts/sim_bench.py
 """
 
 import platform
@@ -80,18 +83,25 @@ def main() -> None:
     print('machine: %s, %s, torch %s' % (platform.processor() or platform.machine(),
                                          platform.python_version(), torch.__version__))
     for name, (cls, policy) in tasks.items():
-        env = cls()
-        r = bench_env(env, policy)
-        substeps = env.config.substeps
-        env.close()
+        runs = {False: [], True: []}
+        for guard in (False, True, False, True):
+            env = cls()
+            env.floor_guard = guard
+            runs[guard].append(bench_env(env, policy))
+            substeps = env.config.substeps
+            env.close()
         sac = bench_sac(cls)
-        print('%s (%d substeps/step): %.1f env steps/s, %.0f physics substeps/s with '
-              'contact recording' % (name, substeps, r['steps_s'], r['substeps_s']))
-        print('  %.2f ms per env step (physics alone %.0f%%), %.2f ms per reset'
-              % (r['ms_step'], 100 * r['physics_share'], r['ms_reset']))
-        print('  SAC update (SB3, batch 32, 1 torch thread): %.2f ms' % sac)
-        print('  simulator / SAC update per step: %.2fx (goal: <= 0.25x)'
-              % (r['ms_step'] / sac))
+        print('%s (%d substeps/step), SAC update (SB3, batch 32, 1 torch thread) %.2f ms'
+              % (name, substeps, sac))
+        off, on = (min(runs[g], key=lambda r: r['ms_step']) for g in (False, True))
+        for label, r in (('tool-floor pair always on', off),
+                         ('tool-floor pair guarded (default)', on)):
+            print('  %-34s %6.2f ms per env step (%.1f steps/s, physics alone %.0f%%), '
+                  '%.2f ms per reset, step / SAC update %.2fx' % (
+                      label, r['ms_step'], r['steps_s'], 100 * r['physics_share'],
+                      r['ms_reset'], r['ms_step'] / sac))
+        print('  guarded / always on: %.2fx per step (goal of the step: <= 0.5x an update)'
+              % (on['ms_step'] / off['ms_step']))
 
 
 if __name__ == '__main__':

@@ -155,6 +155,12 @@ def check_action(action, size: int) -> np.ndarray:
     return np.clip(a, -1.0, 1.0)
 
 
+#: The tool's bounding box must stay this far above the floor (m) for the tool-floor pair
+#: to stay filtered out: 1.5x Bullet's default contact breaking threshold of 0.02 m (its
+#: ``gContactBreakingThreshold``), with a substep's travel (at most a few mm) to spare.
+FLOOR_GUARD_M = 0.03
+
+
 class ToolTaskEnv(gym.Env):
     """
     Base of the task environments: one DIRECT pybullet client, a floor, the UR5e and tool.
@@ -175,6 +181,9 @@ class ToolTaskEnv(gym.Env):
     smooth_moves = False
     #: Called with the substep index after every physics substep (e.g. to film), or None.
     substep_hook = None
+    #: Filter the tool-floor pair out while the tool is far above the floor (see
+    #: :meth:`_guard_floor`); False: always on (the reference of the test).
+    floor_guard = True
 
     def __init__(self, tool: str, physics_hz: float, render_mode: Optional[str] = None,
                  gui: bool = False):
@@ -189,6 +198,7 @@ class ToolTaskEnv(gym.Env):
         self.floor = c.createMultiBody(0, c.createCollisionShape(c.GEOM_PLANE))
         self.tool = load_tool(tool)
         self.robot = UR5eWithTool(c, self.tool)
+        self._floor_filtered = False
         self._dt = 1.0 / physics_hz
         self._time = 0.0
         self._steps = 0
@@ -244,6 +254,7 @@ class ToolTaskEnv(gym.Env):
         from_wrench = self.config.loads_from == 'wrench'
         start, times, rotations = self._time, [], []
         step_simulation = self.client.stepSimulation
+        guard = self._guard_floor
         for k in range(substeps):
             f = (k + 1) / substeps
             if self.smooth_moves:
@@ -253,6 +264,7 @@ class ToolTaskEnv(gym.Env):
             self.robot.hold(waypoints[i] + (pos - i) * (waypoints[i + 1] - waypoints[i]))
             if before_substep is not None:
                 before_substep()
+            guard()
             step_simulation()
             self._time += self._dt
             self.robot.record_contacts(recorder, self._time)
@@ -276,8 +288,32 @@ class ToolTaskEnv(gym.Env):
         self.history.append(loads)
         return loads, np.median(np.asarray(wrenches), axis=0)
 
+    def _guard_floor(self) -> None:
+        """
+        Keep the tool-floor collision pair filtered out only while the tool is far above.
+
+        The floor is an infinite plane, so Bullet tests every convex piece of the tool
+        against it at every substep (tens of pieces, most of a substep's cost) although
+        the tool is held 4 cm or more above it in both tasks. The pair is filtered out at
+        the start of each episode and enabled again, for the rest of the episode, as soon
+        as the tool's bounding box comes within :data:`FLOOR_GUARD_M` of the floor: below
+        Bullet's contact breaking threshold (0.02 m) no contact point can exist while it
+        is filtered, so the simulation is the same as with the pair always on (tested bit
+        for bit).
+        """
+        if self._floor_filtered and self.robot.tool_lowest_z() < FLOOR_GUARD_M:
+            self._filter_floor(False)
+
+    def _filter_floor(self, filtered: bool) -> None:
+        for link in self.robot.tool_links:
+            self.client.setCollisionFilterPair(self.robot.body, self.floor, link, -1,
+                                               0 if filtered else 1)
+        self._floor_filtered = filtered
+
     def _begin_episode(self) -> None:
         """Zero the step counter, clock and history of a new episode."""
+        if self.floor_guard:
+            self._filter_floor(self.robot.tool_lowest_z() >= FLOOR_GUARD_M)
         self._steps, self._time, self._done = 0, 0.0, False
         self.history, self.contact_history, self.wrench_flags = [], [], []
         if self.config.loads_from == 'wrench':

@@ -179,6 +179,10 @@ class UR5eWithTool:
         rot = np.array(self.client.getMatrixFromQuaternion(state[5])).reshape(3, 3)
         return np.array(state[4]), rot
 
+    def tool_lowest_z(self) -> float:
+        """Return the lowest world z of the tool's bounding box (Bullet's, with margins), m."""
+        return min(self.client.getAABB(self.body, link)[0][2] for link in self.tool_links)
+
     def record_contacts(self, recorder: ContactRecorder, time: float) -> None:
         """Add every contact on the tool now to ``recorder`` (see :meth:`recorder`)."""
         recorder.add(time, self.tool_pose,

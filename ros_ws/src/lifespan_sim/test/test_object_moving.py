@@ -138,3 +138,40 @@ def test_the_solvers_choices_along_the_plate_normal_are_kept_out_of_the_loads():
     assert heights[0] == 0.0 < heights[1]
     with pytest.raises(ValueError, match='out_of_plane_as_solved'):
         ObjectMovingConfig(out_of_plane_as_solved='no')
+
+
+def _lower_onto_floor(guard: bool):
+    """Push the tool down through the floor from the start pose; per-substep floor contacts."""
+    e = ObjectMovingEnv(ObjectMovingConfig(randomization=FIXED))
+    e.floor_guard = guard
+    try:
+        e.reset(seed=0)
+        counts, filtered = [], []
+        c, robot = e.client, e.robot
+
+        def hook(k):
+            counts.append(len(c.getContactPoints(robot.body, e.floor, robot.tool_links[0], -1)))
+            filtered.append(e._floor_filtered)
+        e.substep_hook = hook
+        xy = e.ee_xy()
+        way = [e._command.copy()]
+        for z in np.linspace(e.plate_z, -0.02, 6)[1:]:
+            way.append(robot.ik([xy[0], xy[1], z], rest=list(way[-1])))
+        e.move(way, 240)
+        return np.array(counts), np.array(filtered), e.robot.tool_lowest_z()
+    finally:
+        e.close()
+
+
+def test_the_floor_guard_lets_every_tool_floor_contact_through():
+    # The tool-floor pair is filtered out while the tool is far above the floor (the
+    # env's speed-up); driven down into the floor, the guard must enable the pair before
+    # the first contact, so the contacts are those of the pair always on.
+    ref, ref_filtered, _ = _lower_onto_floor(False)
+    got, filtered, lowest = _lower_onto_floor(True)
+    assert not ref_filtered.any() and filtered[0] and not filtered[-1]
+    assert ref.max() > 0 and lowest < 0.01                   # the tool reached the floor
+    first = int(np.argmax(ref > 0))
+    assert filtered[:first].sum() < first                    # enabled before the first contact
+    assert int(np.argmax(got > 0)) == first
+    assert np.array_equal(got[:first + 1], ref[:first + 1])
