@@ -94,8 +94,8 @@ def main() -> None:
         print('%s (%d substeps/step), SAC update (SB3, batch 32, 1 torch thread) %.2f ms'
               % (name, substeps, sac))
         off, on = (min(runs[g], key=lambda r: r['ms_step']) for g in (False, True))
-        for label, r in (('tool-floor pair always on', off),
-                         ('tool-floor pair guarded (default)', on)):
+        for label, r in (('floor pairs always on', off),
+                         ('floor pairs guarded (default)', on)):
             print('  %-34s %6.2f ms per env step (%.1f steps/s, physics alone %.0f%%), '
                   '%.2f ms per reset, step / SAC update %.2fx' % (
                       label, r['ms_step'], r['steps_s'], 100 * r['physics_share'],

@@ -159,6 +159,10 @@ def check_action(action, size: int) -> np.ndarray:
 #: to stay filtered out: 1.5x Bullet's default contact breaking threshold of 0.02 m (its
 #: ``gContactBreakingThreshold``), with a substep's travel (at most a few mm) to spare.
 FLOOR_GUARD_M = 0.03
+#: The robot's links that rest on the floor: the base and the shoulder, whose mesh dips
+#: 1 mm into it. Their floor contact carries no force (0 N over every substep measured:
+#: the base is fixed), so with the floor guard on it is filtered out for good.
+ROBOT_ON_FLOOR_LINKS = (-1, 0)
 
 
 class ToolTaskEnv(gym.Env):
@@ -298,8 +302,10 @@ class ToolTaskEnv(gym.Env):
         the start of each episode and enabled again, for the rest of the episode, as soon
         as the tool's bounding box comes within :data:`FLOOR_GUARD_M` of the floor: below
         Bullet's contact breaking threshold (0.02 m) no contact point can exist while it
-        is filtered, so the simulation is the same as with the pair always on (tested bit
-        for bit).
+        is filtered, so no contact is lost (tested). The robot's own floor contact (base
+        and shoulder, :data:`ROBOT_ON_FLOOR_LINKS`) carries no force and is filtered too.
+        Not bit for bit: without these pairs' contact manifolds Bullet solves the other
+        contacts in another order, so the last digits move.
         """
         if self._floor_filtered and self.robot.tool_lowest_z() < FLOOR_GUARD_M:
             self._filter_floor(False)
@@ -314,6 +320,8 @@ class ToolTaskEnv(gym.Env):
         """Zero the step counter, clock and history of a new episode."""
         if self.floor_guard:
             self._filter_floor(self.robot.tool_lowest_z() >= FLOOR_GUARD_M)
+            for link in ROBOT_ON_FLOOR_LINKS:
+                self.client.setCollisionFilterPair(self.robot.body, self.floor, link, -1, 0)
         self._steps, self._time, self._done = 0, 0.0, False
         self.history, self.contact_history, self.wrench_flags = [], [], []
         if self.config.loads_from == 'wrench':

@@ -175,3 +175,35 @@ def test_the_floor_guard_lets_every_tool_floor_contact_through():
     assert filtered[:first].sum() < first                    # enabled before the first contact
     assert int(np.argmax(got > 0)) == first
     assert np.array_equal(got[:first + 1], ref[:first + 1])
+
+
+def test_the_robot_s_own_floor_contact_carries_no_force():
+    # Filtered out by the floor guard: with the guard off it is there, and inert.
+    from lifespan_sim.base import ROBOT_ON_FLOOR_LINKS
+    e = ObjectMovingEnv(ObjectMovingConfig(randomization=FIXED))
+    e.floor_guard = False
+    forces = []
+    try:
+        e.reset(seed=0)
+        robot = e.robot
+
+        def hook(k):
+            for link in ROBOT_ON_FLOOR_LINKS:
+                forces.extend(p[9] for p in e.client.getContactPoints(
+                    robot.body, e.floor, link, -1))
+        e.substep_hook = hook
+        rng = np.random.default_rng(0)
+        for _ in range(30):
+            _, _, term, trunc, _ = e.step(rng.uniform(-1, 1, 2))
+            if term or trunc:
+                e.reset()
+    finally:
+        e.close()
+    assert len(forces) >= 30 * 60 and max(forces) == 0.0
+    guarded = ObjectMovingEnv(ObjectMovingConfig(randomization=FIXED))
+    try:
+        guarded.reset(seed=0)
+        guarded.step(np.zeros(2))
+        assert not guarded.client.getContactPoints(guarded.robot.body, guarded.floor)
+    finally:
+        guarded.close()

@@ -10,11 +10,12 @@ kinematics (:func:`lifespan_sim.ur5e.nearest_ik`) replaced the Newton iterations
 answers it matches to 2e-7 rad; against the old recording the episodes kept their lengths
 and flags, observations within 3.5e-4 and rewards within 1.1e-4. Re-recorded a second time
 (2026-12-22) for the floor guard (:meth:`lifespan_sim.base.ToolTaskEnv._guard_floor`): no
-contact is lost, but Bullet's contact manifolds of the tool-floor pair no longer exist, so
-the solver takes the other contacts in another order and the last digits move. Against
-the recording before it: lengths and flags kept; Object-Moving observations within
-1.5e-7, rewards within 8.9e-8; Door-Opening, whose latch amplifies them, observations
-within 5.7e-3 and rewards within 2.3e-2.
+contact that carries a force is lost, but Bullet's contact manifolds of the tool-floor and
+robot-floor pairs no longer exist, so the solver takes the other contacts in another
+order and the last digits move, then grow along an episode. Against the recording before
+it: lengths and flags kept; Object-Moving observations within 7e-4 and rewards within
+2.7e-4; Door-Opening, whose latch amplifies them, observations within 5.7e-3 and rewards
+within 2.2e-2.
 """
 
 import json
