@@ -475,8 +475,8 @@ def write_reports(out: pathlib.Path) -> pathlib.Path:
     return path
 
 
-def main(argv=None) -> int:
-    """Command-line entry (see the module docstring)."""
+def build_parser() -> argparse.ArgumentParser:
+    """Return the command line's parser (see the module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--out', default='out/reproduce')
     parser.add_argument('--seeds', type=int, default=3)
@@ -506,6 +506,12 @@ def main(argv=None) -> int:
     parser.add_argument('--list', action='store_true', help='print the runs and exit')
     parser.add_argument('--report-only', action='store_true',
                         help='write the report from what is evaluated; train nothing')
+    return parser
+
+
+def main(argv=None) -> int:
+    """Command-line entry (see the module docstring)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     if args.workers < 1 or args.trials < 1:
         parser.error('--workers and --trials must be >= 1')

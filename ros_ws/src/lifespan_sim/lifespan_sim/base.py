@@ -203,6 +203,7 @@ class ToolTaskEnv(gym.Env):
         self.tool = load_tool(tool)
         self.robot = UR5eWithTool(c, self.tool)
         self._floor_filtered = False
+        self._floor_guarded = False
         self._dt = 1.0 / physics_hz
         self._time = 0.0
         self._steps = 0
@@ -318,10 +319,15 @@ class ToolTaskEnv(gym.Env):
 
     def _begin_episode(self) -> None:
         """Zero the step counter, clock and history of a new episode."""
-        if self.floor_guard:
-            self._filter_floor(self.robot.tool_lowest_z() >= FLOOR_GUARD_M)
+        if self.floor_guard and not self._floor_guarded:
+            # Once per env: each call re-sorts Bullet's pairs, and a call at every reset
+            # made equal seeds give two different episodes in turn.
             for link in ROBOT_ON_FLOOR_LINKS:
                 self.client.setCollisionFilterPair(self.robot.body, self.floor, link, -1, 0)
+            self._filter_floor(True)
+            self._floor_guarded = True
+        elif self._floor_guarded and not self._floor_filtered:
+            self._filter_floor(True)        # after an episode that came near the floor
         self._steps, self._time, self._done = 0, 0.0, False
         self.history, self.contact_history, self.wrench_flags = [], [], []
         if self.config.loads_from == 'wrench':

@@ -207,3 +207,32 @@ def test_the_robot_s_own_floor_contact_carries_no_force():
         assert not guarded.client.getContactPoints(guarded.robot.body, guarded.floor)
     finally:
         guarded.close()
+
+
+def test_a_seed_gives_its_episode_whatever_ran_before_in_the_same_env():
+    # The floor guard's filter calls re-sort Bullet's pairs: made at every reset, the same
+    # push (Tool4, +0.7 of its front face, nothing randomized) gave two different
+    # episodes in turn. Also after an episode that drove the tool into the floor.
+    from lifespan_sim.scripted import push_at_offset
+    start = (0.45, 0.0)
+    e = ObjectMovingEnv(ObjectMovingConfig(tool='tool4', randomization=FIXED,
+                                           object_start_low_m=start,
+                                           object_start_high_m=start))
+
+    def push(seed):
+        h = push_at_offset(e, -0.00755, seed)['history']
+        return h.time, h.force
+
+    try:
+        runs = [push(seed) for seed in range(3)]
+        e.reset(seed=0)                                  # drive the tool into the floor
+        xy, way = e.ee_xy(), [e._command.copy()]
+        for z in np.linspace(e.plate_z, -0.02, 6)[1:]:
+            way.append(e.robot.ik([xy[0], xy[1], z], rest=list(way[-1])))
+        e.move(way, 240)
+        assert not e._floor_filtered
+        runs.append(push(0))
+    finally:
+        e.close()
+    for other in runs[1:]:
+        assert np.array_equal(runs[0][0], other[0]) and np.array_equal(runs[0][1], other[1])
