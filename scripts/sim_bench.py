@@ -85,8 +85,7 @@ def main() -> None:
     for name, (cls, policy) in tasks.items():
         runs = {False: [], True: []}
         for guard in (False, True, False, True):
-            env = cls()
-            env.floor_guard = guard
+            env = type(cls.__name__, (cls,), {'floor_guard': guard})()
             runs[guard].append(bench_env(env, policy))
             substeps = env.config.substeps
             env.close()

@@ -186,7 +186,8 @@ class ToolTaskEnv(gym.Env):
     #: Called with the substep index after every physics substep (e.g. to film), or None.
     substep_hook = None
     #: Filter the tool-floor pair out while the tool is far above the floor (see
-    #: :meth:`_guard_floor`); False: always on (the reference of the test).
+    #: :meth:`_guard_floor`); False: always on (the reference of the tests). Read when
+    #: the env is built.
     floor_guard = True
 
     def __init__(self, tool: str, physics_hz: float, render_mode: Optional[str] = None,
@@ -203,7 +204,13 @@ class ToolTaskEnv(gym.Env):
         self.tool = load_tool(tool)
         self.robot = UR5eWithTool(c, self.tool)
         self._floor_filtered = False
-        self._floor_guarded = False
+        if self.floor_guard:
+            # Before the first physics step, once: a pair's contact manifolds, once made,
+            # outlive the filter, and each filter call re-sorts Bullet's pairs (set at
+            # every reset, equal seeds gave two different episodes in turn).
+            for link in ROBOT_ON_FLOOR_LINKS:
+                c.setCollisionFilterPair(self.robot.body, self.floor, link, -1, 0)
+            self._filter_floor(True)
         self._dt = 1.0 / physics_hz
         self._time = 0.0
         self._steps = 0
@@ -299,9 +306,10 @@ class ToolTaskEnv(gym.Env):
 
         The floor is an infinite plane, so Bullet tests every convex piece of the tool
         against it at every substep (tens of pieces, most of a substep's cost) although
-        the tool is held 4 cm or more above it in both tasks. The pair is filtered out at
-        the start of each episode and enabled again, for the rest of the episode, as soon
-        as the tool's bounding box comes within :data:`FLOOR_GUARD_M` of the floor: below
+        the tool is held 4 cm or more above it in both tasks. The pair is filtered out when
+        the env is built, before its first physics step, and enabled again, for the rest
+        of the episode, as soon as the tool's bounding box comes within
+        :data:`FLOOR_GUARD_M` of the floor (then filtered again at the next episode): below
         Bullet's contact breaking threshold (0.02 m) no contact point can exist while it
         is filtered, so no contact is lost (tested). The robot's own floor contact (base
         and shoulder, :data:`ROBOT_ON_FLOOR_LINKS`) carries no force and is filtered too.
@@ -319,14 +327,7 @@ class ToolTaskEnv(gym.Env):
 
     def _begin_episode(self) -> None:
         """Zero the step counter, clock and history of a new episode."""
-        if self.floor_guard and not self._floor_guarded:
-            # Once per env: each call re-sorts Bullet's pairs, and a call at every reset
-            # made equal seeds give two different episodes in turn.
-            for link in ROBOT_ON_FLOOR_LINKS:
-                self.client.setCollisionFilterPair(self.robot.body, self.floor, link, -1, 0)
-            self._filter_floor(True)
-            self._floor_guarded = True
-        elif self._floor_guarded and not self._floor_filtered:
+        if self.floor_guard and not self._floor_filtered:
             self._filter_floor(True)        # after an episode that came near the floor
         self._steps, self._time, self._done = 0, 0.0, False
         self.history, self.contact_history, self.wrench_flags = [], [], []

@@ -72,6 +72,20 @@ def test_same_seed_same_trajectory():
     assert np.array_equal(runs[0][1], runs[1][1])
 
 
+def test_with_nothing_randomized_every_seed_gives_the_same_episode_in_one_env():
+    # The floor guard's filters are set before the env's first physics step: set at the
+    # first reset instead, the first episode of an env (Tool1's hook) was not the others'.
+    e = DoorOpeningEnv(DoorOpeningConfig(randomization=DOOR_FIXED))
+    try:
+        runs = [run_actions(e, DOOR_STRATEGIES['turn to press (hook)'], seed)
+                for seed in range(3)]
+    finally:
+        e.close()
+    for other in runs[1:]:
+        assert np.array_equal(runs[0]['observations'], other['observations'])
+        assert np.array_equal(runs[0]['history'].force, other['history'].force)
+
+
 def test_bad_configs_are_refused():
     with pytest.raises(ValueError, match='tool4'):
         DoorOpeningConfig(tool='tool4')

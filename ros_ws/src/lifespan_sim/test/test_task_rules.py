@@ -14,7 +14,7 @@ contact that carries a force is lost, but Bullet's contact manifolds of the tool
 robot-floor pairs no longer exist, so the solver takes the other contacts in another
 order and the last digits move, then grow along an episode. Against the recording before
 it: lengths and flags kept; Object-Moving observations within 7e-4 and rewards within
-2.7e-4; Door-Opening, whose latch amplifies them, observations within 5.7e-3 and rewards
+2.7e-4; Door-Opening, whose latch amplifies them, observations within 3.8e-3 and rewards
 within 2.2e-2.
 """
 
