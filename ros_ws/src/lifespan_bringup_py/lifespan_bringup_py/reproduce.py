@@ -32,7 +32,6 @@ import concurrent.futures
 import dataclasses
 import fnmatch
 import json
-import math
 import os
 import pathlib
 import subprocess
@@ -113,12 +112,8 @@ def sac_variant(batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR
     ``sac_variant(256, 1e-4)`` gives ``('b256_lr0.0001', ('--batch-size', '256',
     '--learning-rate', '0.0001'))``; the defaults give ``('', ())``.
     """
-    if batch_size < 1:
-        raise ValueError('batch_size must be >= 1, got %d' % batch_size)
-    for name, value, high in (('learning_rate', learning_rate, float('inf')),
-                              ('tau', tau, 1.0)):
-        if not (math.isfinite(value) and 0 < value <= high):
-            raise ValueError('%s must be in (0, %g], got %r' % (name, high, value))
+    # Refused here as lifespan-train would refuse it, before any run starts.
+    TrainConfig(batch_size=batch_size, learning_rate=learning_rate, tau=tau)
     names, args = [], []
     for tag, flag, value, default in (('b', '--batch-size', batch_size, PAPER_BATCH),
                                       ('lr', '--learning-rate', learning_rate, DEFAULT_LR),
