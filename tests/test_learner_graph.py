@@ -82,7 +82,18 @@ def test_learner_node_and_in_process_training_agree(ros_context, tmp_path, task)
 
 @pytest.mark.parametrize('name, value, match', [
     ('method', 'greedy', 'method'), ('task', 'juggling', 'task'),
-    ('arn_mode', 'cubic', 'arn_mode'), ('out_dir', '', 'out_dir')])
+    ('arn_mode', 'cubic', 'arn_mode'), ('out_dir', '', 'out_dir'),
+    ('time_limit', 'sometimes', 'time_limit')])
 def test_bad_learner_parameters_are_refused(ros_context, name, value, match):
     with pytest.raises(ValueError, match=match):
         LearnerNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_the_time_limit_parameter_reaches_the_training_config(ros_context):
+    node = LearnerNode(context=ros_context,
+                       parameter_overrides=[Parameter('time_limit', value='terminal')])
+    try:
+        assert node.config.bootstrap_time_limit is False
+        assert node.config.time_limit_bootstrap is False      # Object-Moving's rule: True
+    finally:
+        node.destroy_node()

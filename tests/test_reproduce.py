@@ -92,6 +92,23 @@ def test_another_step_or_polyak_factor_names_the_runs_after_it():
     assert stop.value.code == 2
 
 
+def test_the_object_moving_time_limit_names_its_runs_and_leaves_the_door_alone():
+    runs = reproduce.paper_grid(seeds=1, om_time_limit='terminal')
+    om = [r for r in runs if r.task == 'object_moving']
+    door = [r for r in runs if r.task == 'door_opening']
+    assert om and all(r.name.endswith('_tlterminal_s0')
+                      and r.train_args()[-2:] == ['--time-limit', 'terminal'] for r in om)
+    assert door and all('tl' not in r.name and '--time-limit' not in r.train_args()
+                        for r in door)
+    assert reproduce.sac_variant(256, time_limit='bootstrap') == (
+        'b256_tlbootstrap', ('--batch-size', '256', '--time-limit', 'bootstrap'))
+    with pytest.raises(ValueError, match='time_limit'):
+        reproduce.paper_grid(om_time_limit='sometimes')
+    with pytest.raises(SystemExit) as stop:
+        reproduce.main(['--om-time-limit', 'sometimes', '--list'])
+    assert stop.value.code == 2
+
+
 def test_local_pool_then_resume(tmp_path):
     runs = _tiny(0)
     lines = []

@@ -41,7 +41,7 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from lifespan_policy.report import CONVERGED, converged
-from lifespan_policy.train import TrainConfig
+from lifespan_policy.train import TIME_LIMITS, TrainConfig
 from lifespan_tools.atomic import atomic_write
 import numpy as np
 
@@ -105,13 +105,17 @@ def env_variant(overrides: Tuple[str, ...]) -> Tuple[str, Tuple[str, ...]]:
 
 
 def sac_variant(batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
-                tau: float = DEFAULT_TAU) -> Tuple[str, Tuple[str, ...]]:
+                tau: float = DEFAULT_TAU, time_limit: str = 'task') -> Tuple[str, Tuple[str, ...]]:
     """
     Return the :attr:`Run.variant` of SAC settings that differ from the grid's defaults.
 
     ``sac_variant(256, 1e-4)`` gives ``('b256_lr0.0001', ('--batch-size', '256',
-    '--learning-rate', '0.0001'))``; the defaults give ``('', ())``.
+    '--learning-rate', '0.0001'))``; ``time_limit='terminal'`` adds ``tlterminal`` and
+    ``--time-limit terminal``; the defaults give ``('', ())``.
     """
+    if time_limit not in TIME_LIMITS:
+        raise ValueError('time_limit must be one of %s, got %r' % (tuple(TIME_LIMITS),
+                                                                   time_limit))
     # Refused here as lifespan-train would refuse it, before any run starts.
     TrainConfig(batch_size=batch_size, learning_rate=learning_rate, tau=tau)
     names, args = [], []
@@ -121,6 +125,9 @@ def sac_variant(batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR
         if value != default:
             names.append('%s%s' % (tag, repr(value)))
             args += [flag, repr(value)]
+    if time_limit != 'task':
+        names.append('tl' + time_limit)
+        args += ['--time-limit', time_limit]
     return '_'.join(names), tuple(args)
 
 
@@ -129,7 +136,7 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
                door_tools=DOOR_TOOLS, door_methods=DOOR_METHODS,
                door_env: Tuple[str, ...] = (), om_episodes: Optional[int] = None,
                batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
-               tau: float = DEFAULT_TAU) -> List[Run]:
+               tau: float = DEFAULT_TAU, om_time_limit: str = 'task') -> List[Run]:
     """
     Return the grid's runs, seed by seed (see the module docstring).
 
@@ -143,6 +150,10 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
         the runs after it (``_lr0.0001``).
     :param tau: the target critics' Polyak factor; another than the default names the
         runs after it (``_tau0.001``).
+    :param om_time_limit: how the Object-Moving runs' critic treats the time limit
+        (``lifespan-train --time-limit``); another than the task's rule names them after it
+        (``_tlterminal``). The door runs keep theirs (terminal: bootstrapping it is what
+        made SAC un-learn the door).
     """
     if seeds < 1:
         raise ValueError('seeds must be >= 1, got %d' % seeds)
@@ -151,12 +162,13 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
         om += ('--episodes', str(om_episodes))
     door = ('--timesteps', str(door_timesteps), '--episodes', str(door_episodes))
     batch_variant = sac_variant(batch_size, learning_rate, tau)
+    om_variant = sac_variant(batch_size, learning_rate, tau, om_time_limit)
     door_variant = env_variant(tuple(door_env))
     door_variant = ('_'.join(n for n in (door_variant[0], batch_variant[0]) if n),
                     door_variant[1] + batch_variant[1])
     runs = []
     for seed in range(seeds):
-        runs += [Run('object_moving', t, m, seed, om, batch_variant) for t in om_tools
+        runs += [Run('object_moving', t, m, seed, om, om_variant) for t in om_tools
                  for m in om_methods]
         runs += [Run('door_opening', t, m, seed, door, door_variant) for t in door_tools
                  for m in door_methods]
@@ -492,6 +504,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="SAC's Adam step of every run (another names the runs after it)")
     parser.add_argument('--tau', type=float, default=DEFAULT_TAU,
                         help="the target critics' Polyak factor of every run (likewise)")
+    parser.add_argument('--om-time-limit', choices=tuple(TIME_LIMITS), default='task',
+                        help='the Object-Moving critic at the time limit (lifespan-train '
+                             '--time-limit; another than the task rule names the runs '
+                             'after it, e.g. _tlterminal)')
     parser.add_argument('--trials', type=int, default=100, help='evaluation trials per run')
     parser.add_argument('--only', default='*', help='fnmatch pattern over run names')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
@@ -514,7 +530,8 @@ def main(argv=None) -> int:
         runs = [r for r in paper_grid(args.seeds, args.timesteps, args.door_timesteps,
                                       args.door_episodes, door_env=tuple(args.door_env),
                                       om_episodes=args.episodes, batch_size=args.batch_size,
-                                      learning_rate=args.learning_rate, tau=args.tau)
+                                      learning_rate=args.learning_rate, tau=args.tau,
+                                      om_time_limit=args.om_time_limit)
                 if fnmatch.fnmatch(r.name, args.only)]
     except ValueError as exc:
         parser.error(str(exc))

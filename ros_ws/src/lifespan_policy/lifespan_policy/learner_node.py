@@ -23,7 +23,7 @@ import sys
 
 from lifespan_policy.client_node import declare, graph_env, GRAPH_PARAMETERS, run_node
 from lifespan_policy.runner import DEFAULT_CHECKPOINT_EVERY, DEFAULT_TIMESTEPS
-from lifespan_policy.train import METHODS, TrainConfig
+from lifespan_policy.train import METHODS, TIME_LIMITS, TrainConfig
 from rclpy.node import Node
 
 _D = TrainConfig()
@@ -39,6 +39,8 @@ LEARNER_PARAMETERS = {
                       'coefficient (the paper gives none)', (1e-8, 1.0)),
     'tau': (_D.tau, "the target critics' Polyak factor (the paper gives none)", (1e-6, 1.0)),
     'arn_mode': (_D.arn_mode, 'linear (the paper) | log', None),
+    'time_limit': ('task', "the critic at the time limit: task (the task's rule) | bootstrap "
+                   '| terminal', None),
     'checkpoint_every': (DEFAULT_CHECKPOINT_EVERY, 'episodes between checkpoints',
                          (1, 10 ** 6)),
     'out_dir': ('out/learner', 'run folder: checkpoint.zip, episodes.csv, tb/', None),
@@ -59,13 +61,17 @@ class LearnerNode(Node):
             raise ValueError('method must be one of %s, got %r' % (METHODS, p['method']))
         if p['arn_mode'] not in ('linear', 'log'):
             raise ValueError("arn_mode must be 'linear' or 'log', got %r" % p['arn_mode'])
+        if p['time_limit'] not in TIME_LIMITS:
+            raise ValueError('time_limit must be one of %s, got %r'
+                             % (tuple(TIME_LIMITS), p['time_limit']))
         if not str(p['out_dir']):
             raise ValueError('out_dir must name a folder')
         self.config = TrainConfig(method=p['method'], task=p['task'], tool=p['tool'],
                                   seed=int(p['seed']), learning_starts=int(p['learning_starts']),
                                   batch_size=int(p['batch_size']), arn_mode=p['arn_mode'],
                                   learning_rate=float(p['learning_rate']),
-                                  tau=float(p['tau']))
+                                  tau=float(p['tau']),
+                                  bootstrap_time_limit=TIME_LIMITS[p['time_limit']])
         self.env, self.transport = graph_env(self, p, log=self.get_logger().warning)
 
     def train(self, progress=sys.stderr):

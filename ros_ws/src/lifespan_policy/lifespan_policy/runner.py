@@ -19,7 +19,7 @@ from typing import List
 
 from lifespan_policy import checkpoint
 from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METHODS, TASKS,
-                                   TrainConfig)
+                                   TIME_LIMITS, TrainConfig)
 from lifespan_tools.atomic import atomic_write
 
 FIELDS = ('episode', 'timesteps', 'success', 'rul', 'torque', 'task_measure', 'arn_lower',
@@ -146,6 +146,9 @@ def main(argv=None) -> int:
     parser.add_argument('--tau', type=float, default=d.tau,
                         help="the target critics' Polyak factor")
     parser.add_argument('--arn-mode', choices=('linear', 'log'), default=d.arn_mode)
+    parser.add_argument('--time-limit', choices=tuple(TIME_LIMITS), default='task',
+                        help='the critic at the time limit: the task rule (Object-Moving '
+                             'bootstraps, Door-Opening does not), or bootstrap / terminal')
     parser.add_argument('--checkpoint-every', type=int, default=DEFAULT_CHECKPOINT_EVERY,
                         help='episodes')
     parser.add_argument('--env', action='append', default=[], metavar='FIELD=VALUE',
@@ -170,7 +173,8 @@ def main(argv=None) -> int:
                              seed=args.seed, batch_size=args.batch_size,
                              learning_starts=args.learning_starts, arn_mode=args.arn_mode,
                              learning_rate=args.learning_rate, tau=args.tau,
-                             env_overrides=overrides, fea_model=args.fea_model)
+                             env_overrides=overrides, fea_model=args.fea_model,
+                             bootstrap_time_limit=TIME_LIMITS[args.time_limit])
     except ValueError as exc:
         parser.error(str(exc))
     try:

@@ -42,6 +42,11 @@ def task_measure(task: str, obs) -> float:
     return TASK_MEASURES[task][1](np.asarray(obs, dtype=float))
 
 
+#: ``lifespan-train --time-limit`` and learner_node's ``time_limit``: how the critic treats
+#: the time limit, as :attr:`TrainConfig.bootstrap_time_limit` (``task``: the task's rule).
+TIME_LIMITS = {'task': None, 'bootstrap': True, 'terminal': False}
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """

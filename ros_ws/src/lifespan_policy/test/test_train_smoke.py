@@ -56,6 +56,28 @@ def test_env_overrides_from_the_command_line_are_parsed_and_checked():
     assert TrainConfig(task='door_opening', env_overrides={'success_extra': 6.0})
 
 
+@pytest.mark.parametrize('task,name,bootstraps', [
+    ('object_moving', 'task', True), ('object_moving', 'terminal', False),
+    ('door_opening', 'task', False), ('door_opening', 'bootstrap', True)])
+def test_the_time_limit_setting_reaches_the_replay_buffer(task, name, bootstraps):
+    from lifespan_policy.train import make_env, make_sac, TIME_LIMITS
+    config = TrainConfig(task=task, bootstrap_time_limit=TIME_LIMITS[name])
+    assert config.time_limit_bootstrap is bootstraps
+    env = make_env(config)
+    try:
+        assert make_sac(config, env).replay_buffer.handle_timeout_termination is bootstraps
+    finally:
+        env.close()
+
+
+def test_a_bad_time_limit_is_refused_before_any_run(tmp_path, capsys):
+    from lifespan_policy.runner import main
+    with pytest.raises(SystemExit) as exit_:
+        main(['--out', str(tmp_path / 'run'), '--time-limit', 'sometimes'])
+    assert exit_.value.code == 2 and '--time-limit' in capsys.readouterr().err
+    assert not (tmp_path / 'run').exists()
+
+
 def test_the_minibatch_reaches_sac_and_bad_sizes_are_refused(tmp_path, capsys):
     from lifespan_policy.runner import main
     from lifespan_policy.train import make_env, make_sac
