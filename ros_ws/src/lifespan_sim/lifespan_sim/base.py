@@ -165,6 +165,25 @@ FLOOR_GUARD_M = 0.03
 ROBOT_ON_FLOOR_LINKS = (-1, 0)
 
 
+def joint_targets(waypoints: List[np.ndarray], substeps: int, smooth: bool = False
+                  ) -> List[np.ndarray]:
+    """
+    Return the joint targets of each substep, interpolated between the way-points.
+
+    Substep k (1-based) is at f = k / substeps of the move (smoothstep 3f^2 - 2f^3 if
+    ``smooth``), i.e. at f * (len(waypoints) - 1) along the way-points, linearly between
+    the two around it; ``waypoints[0]`` is where the move starts and is not a target.
+    """
+    way = np.asarray(waypoints, dtype=float)
+    n_way = len(way) - 1
+    f = np.arange(1, substeps + 1) / substeps
+    if smooth:
+        f = 3.0 * f * f - 2.0 * f * f * f
+    pos = f * n_way
+    i = np.minimum(pos.astype(int), n_way - 1)
+    return list(way[i] + (pos - i)[:, None] * (way[i + 1] - way[i]))
+
+
 class ToolTaskEnv(gym.Env):
     """
     Base of the task environments: one DIRECT pybullet client, a floor, the UR5e and tool.
@@ -261,26 +280,19 @@ class ToolTaskEnv(gym.Env):
         over the substeps: pybullet's joint F/T sensor spikes on contact impacts,
         bullet3#4486).
         """
-        n_way = len(waypoints) - 1
         recorder, wrenches = self.robot.recorder(self.config.out_of_plane_as_solved), []
         from_wrench = self.config.loads_from == 'wrench'
         start, times, rotations = self._time, [], []
-        step_simulation = self.client.stepSimulation
-        guard = self._guard_floor
-        for k in range(substeps):
-            f = (k + 1) / substeps
-            if self.smooth_moves:
-                f = 3.0 * f * f - 2.0 * f * f * f
-            pos = f * n_way
-            i = min(int(pos), n_way - 1)
-            self.robot.hold(waypoints[i] + (pos - i) * (waypoints[i + 1] - waypoints[i]))
+        robot, step_simulation, guard = self.robot, self.client.stepSimulation, self._guard_floor
+        for k, target in enumerate(joint_targets(waypoints, substeps, self.smooth_moves)):
+            robot.hold(target)
             if before_substep is not None:
                 before_substep()
             guard()
             step_simulation()
             self._time += self._dt
-            self.robot.record_contacts(recorder, self._time)
-            wrenches.append(self.robot.flange_wrench())
+            robot.record_contacts(recorder, self._time)
+            wrenches.append(robot.raw_flange_wrench())
             if from_wrench:
                 times.append(self._time)
                 rotations.append(self.robot.tool_pose()[1])

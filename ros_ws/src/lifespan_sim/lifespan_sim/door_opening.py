@@ -177,6 +177,10 @@ class DoorOpeningEnv(ToolTaskEnv):
         self._q0 = q
         self._state = self.client.saveState()
         self._springs_scale = 1.0
+        # The springs' per-substep calls, looked up once (as the robot's, robot.py).
+        self._joint_states = self.client.getJointStates
+        self._joint_motor = self.client.setJointMotorControl2
+        self._torque_control = self.client.TORQUE_CONTROL
         self.params: dict = {}
 
     # -- scene --------------------------------------------------------------------------
@@ -240,10 +244,10 @@ class DoorOpeningEnv(ToolTaskEnv):
         return handle, door
 
     def _springs(self) -> None:
-        cfg, c = self.config, self.client
-        (door, dv, _, _), (handle, hv, _, _) = c.getJointStates(self.door, [0, 1])
+        cfg, motor, torque = self.config, self._joint_motor, self._torque_control
+        (door, dv, _, _), (handle, hv, _, _) = self._joint_states(self.door, [0, 1])
         k = self._springs_scale
-        c.setJointMotorControl2(self.door, 1, c.TORQUE_CONTROL, force=float(
+        motor(self.door, 1, torque, force=float(
             -k * cfg.handle_stiffness_nm_rad * handle - 0.05 * hv))
         latched = self._latched
         if handle >= cfg.unlatch_rad:
@@ -252,7 +256,7 @@ class DoorOpeningEnv(ToolTaskEnv):
             latched = True
         if latched != self._latched:
             self._set_latch(latched)
-        c.setJointMotorControl2(self.door, 0, c.TORQUE_CONTROL, force=float(
+        motor(self.door, 0, torque, force=float(
             -k * cfg.door_stiffness_nm_rad * door - 0.5 * dv))
 
     def _set_latch(self, latched: bool) -> None:

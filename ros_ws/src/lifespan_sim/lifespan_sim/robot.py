@@ -92,6 +92,10 @@ class UR5eWithTool:
         self._contact_points = client.getContactPoints
         self._joint_state = client.getJointState
         self._motors = client.setJointMotorControlArray
+        self._aabb = client.getAABB
+        self._link_state = client.getLinkState
+        self._quaternion_matrix = client.getMatrixFromQuaternion
+        self._position_control = client.POSITION_CONTROL
         lower = [client.getJointInfo(self.body, j)[8] for j in self.joints]
         upper = [client.getJointInfo(self.body, j)[9] for j in self.joints]
         self._limits = (np.array(lower), np.array(upper))
@@ -136,9 +140,9 @@ class UR5eWithTool:
 
     def hold(self, q: Sequence[float]) -> None:
         """Position-control the joints to ``q`` with UR's torque limits."""
-        self._motors(self.body, self.joints, self.client.POSITION_CONTROL,
-                     targetPositions=list(q), forces=_EFFORT, positionGains=_KP,
-                     velocityGains=_KD)
+        self._motors(self.body, self.joints, self._position_control,
+                     targetPositions=q.tolist() if isinstance(q, np.ndarray) else list(q),
+                     forces=_EFFORT, positionGains=_KP, velocityGains=_KD)
 
     def joint_positions(self) -> np.ndarray:
         """Return the current joint angles, rad."""
@@ -174,14 +178,14 @@ class UR5eWithTool:
 
     def tool_pose(self) -> Tuple[np.ndarray, np.ndarray]:
         """Return the world position (3,) and rotation (3, 3) of the tool frame."""
-        state = self.client.getLinkState(self.body, self.mount_link,
-                                         computeForwardKinematics=True)
-        rot = np.array(self.client.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+        state = self._link_state(self.body, self.mount_link, computeForwardKinematics=True)
+        rot = np.array(self._quaternion_matrix(state[5])).reshape(3, 3)
         return np.array(state[4]), rot
 
     def tool_lowest_z(self) -> float:
         """Return the lowest world z of the tool's bounding box (Bullet's, with margins), m."""
-        return min(self.client.getAABB(self.body, link)[0][2] for link in self.tool_links)
+        aabb, body = self._aabb, self.body
+        return min(aabb(body, link)[0][2] for link in self.tool_links)
 
     def record_contacts(self, recorder: ContactRecorder, time: float) -> None:
         """Add every contact on the tool now to ``recorder`` (see :meth:`recorder`)."""
@@ -194,7 +198,11 @@ class UR5eWithTool:
 
     def flange_wrench(self) -> np.ndarray:
         """Return the reaction wrench (fx, fy, fz, mx, my, mz) at the flange joint (raw)."""
-        return np.array(self._joint_state(self.body, self.ft_joint)[2])
+        return np.array(self.raw_flange_wrench())
+
+    def raw_flange_wrench(self) -> tuple:
+        """Return :meth:`flange_wrench` as pybullet gives it (a tuple: no array per call)."""
+        return self._joint_state(self.body, self.ft_joint)[2]
 
     def close(self) -> None:
         """Remove the temporary URDF and meshes."""

@@ -227,3 +227,21 @@ def test_a_seed_gives_its_episode_whatever_ran_before_in_the_same_env():
     for other in runs[1:]:
         assert np.array_equal(runs[0].time, other.time)
         assert np.array_equal(runs[0].force, other.force)
+
+
+@pytest.mark.parametrize('smooth', [False, True])
+@pytest.mark.parametrize('n_way,substeps', [(1, 60), (4, 60), (4, 3), (3, 7)])
+def test_joint_targets_follow_the_way_points_substep_by_substep(n_way, substeps, smooth):
+    """The vectorised targets equal the per-substep formula, to the bit, and end at the end."""
+    from lifespan_sim.base import joint_targets
+    way = [np.random.default_rng(n_way).normal(size=6) for _ in range(n_way + 1)]
+    got = joint_targets(way, substeps, smooth)
+    assert len(got) == substeps
+    for k, target in enumerate(got):
+        f = (k + 1) / substeps
+        if smooth:
+            f = 3.0 * f * f - 2.0 * f * f * f
+        pos = f * n_way
+        i = min(int(pos), n_way - 1)
+        assert np.array_equal(target, way[i] + (pos - i) * (way[i + 1] - way[i]))
+    np.testing.assert_allclose(got[-1], way[-1], rtol=0, atol=1e-12)
