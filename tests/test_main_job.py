@@ -34,6 +34,7 @@ def test_the_main_job_writes_its_report_and_resumes(tmp_path):
         assert report['summary']['trials'] == 3
         log = tmp_path / 'runs' / method / 'train.log'
         assert 'lifespan_bringup_py.bringup' in log.read_text()
+        assert '--mode one_process' in log.read_text()          # the default graph
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr[-3000:]
     for method in ('ours', 'baseline'):       # trained once
@@ -65,6 +66,12 @@ def test_the_default_budget_is_the_papers_e_and_a_step_budget_given_alone_is_kep
     assert (steps.episodes, steps.timesteps) == (0, 15000)
     both = main_job.parse_args(['--episodes', '100', '--timesteps', '5000'])
     assert (both.episodes, both.timesteps) == (100, 5000)
+    assert default.graph_mode == 'one_process'
+    assert main_job.parse_args(['--graph-mode', 'processes']).graph_mode == 'processes'
+    import pytest
+    with pytest.raises(SystemExit) as exc:
+        main_job.parse_args(['--graph-mode', 'threads'])
+    assert exc.value.code == 2
 
 
 def _table(ours_success, baseline_success):

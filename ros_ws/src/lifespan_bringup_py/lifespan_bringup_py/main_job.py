@@ -29,6 +29,8 @@ import subprocess
 import sys
 import time
 
+from lifespan_bringup_py.graph_config import MODES
+
 METHODS = ('ours', 'baseline')
 #: episodes per run by default: the paper's E = 2,500 (27-28.5k steps on Object-Moving Tool1)
 DEFAULT_EPISODES = 2_500
@@ -63,12 +65,15 @@ def prepare_tool(tool: str = 'tool1') -> float:
     return time.time() - t0
 
 
-def train(out: pathlib.Path, timesteps: int, seed: int, bar, episodes: int = 0) -> None:
+def train(out: pathlib.Path, timesteps: int, seed: int, bar, episodes: int = 0,
+          mode: str = 'one_process') -> None:
     """
     Train both methods through two graphs at once; RuntimeError if one fails.
 
     :param episodes: also stop each run after this many episodes (0: ``timesteps`` only);
         the bar then counts episodes.
+    :param mode: each graph's ``lifespan-bringup --mode``: its three nodes on one executor
+        (``one_process``) or one process per node (``processes``).
     """
     goal = episodes or timesteps
     procs = {}
@@ -78,7 +83,7 @@ def train(out: pathlib.Path, timesteps: int, seed: int, bar, episodes: int = 0) 
             continue
         run.mkdir(parents=True, exist_ok=True)
         cmd = [sys.executable, '-m', 'lifespan_bringup_py.bringup', 'train_object_moving',
-               '--namespace', 'demo_%s' % method,
+               '--namespace', 'demo_%s' % method, '--mode', mode,
                '--set', 'learner_node.method=%s' % method,
                '--set', 'learner_node.seed=%d' % seed,
                '--set', 'learner_node.timesteps=%d' % timesteps,
@@ -233,6 +238,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                              'paper; 0: --timesteps only)' % DEFAULT_EPISODES)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--trials', type=int, default=100, help='evaluation trials')
+    parser.add_argument('--graph-mode', choices=MODES, default='one_process',
+                        help='each graph in one process (its nodes on one executor) or one '
+                             'process per node')
     args = parser.parse_args(argv)
     if args.episodes is None:
         args.episodes = 0 if args.timesteps is not None else DEFAULT_EPISODES
@@ -259,7 +267,7 @@ def main(argv=None) -> int:
         with tqdm(total=2 * (args.episodes or args.timesteps),
                   unit='episode' if args.episodes else 'step', desc='training',
                   smoothing=0.1, mininterval=2.0) as bar:
-            train(out, args.timesteps, args.seed, bar, args.episodes)
+            train(out, args.timesteps, args.seed, bar, args.episodes, args.graph_mode)
         print('main job: evaluating both policies on %d trials' % args.trials, flush=True)
         evaluate(out, args.trials)
         print('main job: writing the report', flush=True)
