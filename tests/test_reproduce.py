@@ -104,6 +104,11 @@ def test_the_object_moving_time_limit_names_its_runs_and_leaves_the_door_alone()
         'b256_tlbootstrap', ('--batch-size', '256', '--time-limit', 'bootstrap'))
     with pytest.raises(ValueError, match='time_limit'):
         reproduce.paper_grid(om_time_limit='sometimes')
+    runs = reproduce.paper_grid(seeds=1, target_entropy=-5)
+    assert runs and all(r.name.endswith('_te-5.0_s0')
+                        and r.train_args()[-2:] == ['--target-entropy', '-5.0'] for r in runs)
+    with pytest.raises(ValueError, match='target_entropy'):
+        reproduce.paper_grid(target_entropy=float('nan'))
     with pytest.raises(SystemExit) as stop:
         reproduce.main(['--om-time-limit', 'sometimes', '--list'])
     assert stop.value.code == 2

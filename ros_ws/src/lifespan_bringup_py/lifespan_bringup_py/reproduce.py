@@ -105,19 +105,22 @@ def env_variant(overrides: Tuple[str, ...]) -> Tuple[str, Tuple[str, ...]]:
 
 
 def sac_variant(batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
-                tau: float = DEFAULT_TAU, time_limit: str = 'task') -> Tuple[str, Tuple[str, ...]]:
+                tau: float = DEFAULT_TAU, time_limit: str = 'task',
+                target_entropy: Optional[float] = None) -> Tuple[str, Tuple[str, ...]]:
     """
     Return the :attr:`Run.variant` of SAC settings that differ from the grid's defaults.
 
     ``sac_variant(256, 1e-4)`` gives ``('b256_lr0.0001', ('--batch-size', '256',
     '--learning-rate', '0.0001'))``; ``time_limit='terminal'`` adds ``tlterminal`` and
-    ``--time-limit terminal``; the defaults give ``('', ())``.
+    ``--time-limit terminal``; ``target_entropy=-5.0`` adds ``te-5.0``; the defaults give
+    ``('', ())``.
     """
     if time_limit not in TIME_LIMITS:
         raise ValueError('time_limit must be one of %s, got %r' % (tuple(TIME_LIMITS),
                                                                    time_limit))
     # Refused here as lifespan-train would refuse it, before any run starts.
-    TrainConfig(batch_size=batch_size, learning_rate=learning_rate, tau=tau)
+    TrainConfig(batch_size=batch_size, learning_rate=learning_rate, tau=tau,
+                target_entropy=target_entropy)
     names, args = [], []
     for tag, flag, value, default in (('b', '--batch-size', batch_size, PAPER_BATCH),
                                       ('lr', '--learning-rate', learning_rate, DEFAULT_LR),
@@ -125,6 +128,9 @@ def sac_variant(batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR
         if value != default:
             names.append('%s%s' % (tag, repr(value)))
             args += [flag, repr(value)]
+    if target_entropy is not None:
+        names.append('te%r' % float(target_entropy))
+        args += ['--target-entropy', repr(float(target_entropy))]
     if time_limit != 'task':
         names.append('tl' + time_limit)
         args += ['--time-limit', time_limit]
@@ -136,7 +142,8 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
                door_tools=DOOR_TOOLS, door_methods=DOOR_METHODS,
                door_env: Tuple[str, ...] = (), om_episodes: Optional[int] = None,
                batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
-               tau: float = DEFAULT_TAU, om_time_limit: str = 'task') -> List[Run]:
+               tau: float = DEFAULT_TAU, om_time_limit: str = 'task',
+               target_entropy: Optional[float] = None) -> List[Run]:
     """
     Return the grid's runs, seed by seed (see the module docstring).
 
@@ -154,6 +161,8 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
         (``lifespan-train --time-limit``); another than the task's rule names them after it
         (``_tlterminal``). The door runs keep theirs (terminal: bootstrapping it is what
         made SAC un-learn the door).
+    :param target_entropy: SAC's entropy target of every run (None: -dim(action)); given,
+        it names the runs after it (``_te-5.0``).
     """
     if seeds < 1:
         raise ValueError('seeds must be >= 1, got %d' % seeds)
@@ -161,8 +170,8 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
     if om_episodes is not None:
         om += ('--episodes', str(om_episodes))
     door = ('--timesteps', str(door_timesteps), '--episodes', str(door_episodes))
-    batch_variant = sac_variant(batch_size, learning_rate, tau)
-    om_variant = sac_variant(batch_size, learning_rate, tau, om_time_limit)
+    batch_variant = sac_variant(batch_size, learning_rate, tau, target_entropy=target_entropy)
+    om_variant = sac_variant(batch_size, learning_rate, tau, om_time_limit, target_entropy)
     door_variant = env_variant(tuple(door_env))
     door_variant = ('_'.join(n for n in (door_variant[0], batch_variant[0]) if n),
                     door_variant[1] + batch_variant[1])
@@ -504,6 +513,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="SAC's Adam step of every run (another names the runs after it)")
     parser.add_argument('--tau', type=float, default=DEFAULT_TAU,
                         help="the target critics' Polyak factor of every run (likewise)")
+    parser.add_argument('--target-entropy', type=float, default=None,
+                        help="SAC's entropy target of every run (default -dim(action); "
+                             'another names the runs after it, e.g. _te-5.0)')
     parser.add_argument('--om-time-limit', choices=tuple(TIME_LIMITS), default='task',
                         help='the Object-Moving critic at the time limit (lifespan-train '
                              '--time-limit; another than the task rule names the runs '
@@ -531,7 +543,8 @@ def main(argv=None) -> int:
                                       args.door_episodes, door_env=tuple(args.door_env),
                                       om_episodes=args.episodes, batch_size=args.batch_size,
                                       learning_rate=args.learning_rate, tau=args.tau,
-                                      om_time_limit=args.om_time_limit)
+                                      om_time_limit=args.om_time_limit,
+                                      target_entropy=args.target_entropy)
                 if fnmatch.fnmatch(r.name, args.only)]
     except ValueError as exc:
         parser.error(str(exc))

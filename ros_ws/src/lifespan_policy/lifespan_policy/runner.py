@@ -145,6 +145,9 @@ def main(argv=None) -> int:
                         help="Adam's step of SAC's networks and entropy coefficient")
     parser.add_argument('--tau', type=float, default=d.tau,
                         help="the target critics' Polyak factor")
+    parser.add_argument('--target-entropy', type=float, default=d.target_entropy,
+                        help="the entropy SAC's automatic coefficient aims at (default: "
+                             '-dim(action))')
     parser.add_argument('--arn-mode', choices=('linear', 'log'), default=d.arn_mode)
     parser.add_argument('--time-limit', choices=tuple(TIME_LIMITS), default='task',
                         help='the critic at the time limit: the task rule (Object-Moving '
@@ -173,6 +176,7 @@ def main(argv=None) -> int:
                              seed=args.seed, batch_size=args.batch_size,
                              learning_starts=args.learning_starts, arn_mode=args.arn_mode,
                              learning_rate=args.learning_rate, tau=args.tau,
+                             target_entropy=args.target_entropy,
                              env_overrides=overrides, fea_model=args.fea_model,
                              bootstrap_time_limit=TIME_LIMITS[args.time_limit])
     except ValueError as exc:

@@ -68,6 +68,9 @@ class TrainConfig:
     :param learning_rate: Adam's step of the actor, the critics and the entropy
         coefficient (the paper gives none; SB3's default 3e-4).
     :param tau: the target critics' Polyak factor (the paper gives none; SB3's 0.005).
+    :param target_entropy: the entropy the automatic coefficient holds the policy to; None:
+        SB3's ``'auto'``, -dim(action) (-2 on Object-Moving). The paper gives none. Moot on
+        the door, whose coefficient is fixed (its ``sac_options``).
     :param fea_model: the FEA model of the in-process RUL, ``'plane_stress'`` (the paper's)
         or ``'plate'`` (with bending; :attr:`lifespan_fea.rul.FeaConfig.model`). On the
         graph path fea_node's ``model`` parameter decides.
@@ -84,6 +87,7 @@ class TrainConfig:
     buffer_size: int = 100_000
     learning_rate: float = 3e-4
     tau: float = 0.005
+    target_entropy: Optional[float] = None
     arn_mode: str = 'linear'
     rul_cap: float = RUL_CAP
     sac_kwargs: Dict = field(default_factory=dict)
@@ -106,6 +110,9 @@ class TrainConfig:
             raise ValueError('learning_rate must be finite and > 0, got %r' % self.learning_rate)
         if not (math.isfinite(self.tau) and 0 < self.tau <= 1):
             raise ValueError('tau must be in (0, 1], got %r' % self.tau)
+        if self.target_entropy is not None and not math.isfinite(self.target_entropy):
+            raise ValueError('target_entropy must be finite (or None: -dim(action)), got %r'
+                             % self.target_entropy)
         if self.learning_starts < 0:
             raise ValueError('learning_starts must be >= 0, got %r' % self.learning_starts)
         if self.env_overrides:
@@ -183,6 +190,8 @@ def make_sac(config: TrainConfig, env):
     kwargs = {'batch_size': config.batch_size, 'gamma': config.gamma,
               'learning_starts': config.learning_starts, 'buffer_size': config.buffer_size,
               'learning_rate': config.learning_rate, 'tau': config.tau,
+              'target_entropy': ('auto' if config.target_entropy is None
+                                 else float(config.target_entropy)),
               'seed': config.seed, 'replay_buffer_class': LifespanReplayBuffer,
               'replay_buffer_kwargs': buffer_kwargs(config), 'verbose': 0}
     kwargs.update(TASK_SAC_OPTIONS.get(config.task, {}))

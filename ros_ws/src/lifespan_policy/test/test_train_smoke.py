@@ -70,6 +70,25 @@ def test_the_time_limit_setting_reaches_the_replay_buffer(task, name, bootstraps
         env.close()
 
 
+def test_the_entropy_target_reaches_sac_and_a_bad_one_is_refused(tmp_path, capsys):
+    from lifespan_policy.runner import main
+    from lifespan_policy.train import make_env, make_sac
+    for given, expected in ((None, -2.0), (-5.0, -5.0)):      # None: -dim(action)
+        config = TrainConfig(target_entropy=given)
+        env = make_env(config)
+        try:
+            assert make_sac(config, env).target_entropy == expected
+        finally:
+            env.close()
+    for bad in (float('nan'), float('-inf')):
+        with pytest.raises(ValueError, match='target_entropy'):
+            TrainConfig(target_entropy=bad)
+    with pytest.raises(SystemExit) as exit_:
+        main(['--out', str(tmp_path / 'run'), '--target-entropy', 'nan'])
+    assert exit_.value.code == 2 and 'target_entropy must be finite' in capsys.readouterr().err
+    assert not (tmp_path / 'run').exists()
+
+
 def test_a_bad_time_limit_is_refused_before_any_run(tmp_path, capsys):
     from lifespan_policy.runner import main
     with pytest.raises(SystemExit) as exit_:
