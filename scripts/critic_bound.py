@@ -7,7 +7,8 @@ Every Object-Moving task reward is -(d_x + d_y + alpha_dis d_ee) <= 0, so for th
 - ``inspect RUN [RUN ...]``: from each run's ``checkpoint.zip``: the entropy coefficient,
   the critic's mean Q over the last 3,000 stored transitions against its Bellman target
   (r + gamma (min Q'(s', a') - alpha log pi(a'|s')), a' from the policy), the rewards the
-  critic trains on, and Q at three start states of the task.
+  critic trains on, Q by the step within an episode (episodes that succeeded apart from
+  those that failed), and Q at three start states of the task.
 - ``train OUT --tool T --method M --seed S --bound B``: a run of ``lifespan-train``
   (Object-Moving, E = 2,500 episodes, the grid's settings) whose target critic is clamped
   at B (0 for the baseline: the bound of its true values); it prints how many bootstrap
@@ -56,6 +57,7 @@ def inspect(run: pathlib.Path, tool: str = 'tool1') -> None:
               run, alpha, len(batch.rewards), float(q.mean()), float(target.mean()),
               float(batch.rewards.mean()), float(batch.rewards.min()),
               float(batch.rewards.max()), float((-alpha * logp2).mean())))
+    by_step(buf, sac, np.arange(max(n - 6000, 0), n))
     env = gym.make('lifespan/ObjectMoving-v0', tool=tool)
     for seed in range(3):
         obs, _ = env.reset(seed=seed)
@@ -66,6 +68,34 @@ def inspect(run: pathlib.Path, tool: str = 'tool1') -> None:
         print('  start state %d: Q %s at the mean action %s' % (
             seed, np.round(qs, 2), np.round(torch.tanh(mean).numpy()[0], 2)))
     env.close()
+
+
+def by_step(buf, sac, rows: np.ndarray) -> None:
+    """
+    Print Q by the step t within an episode, successful and failed episodes apart.
+
+    Per step: Q at the stored action, the reward, |ee - object| and |object - goal|; an
+    episode's success is the buffer's episode table's.
+    """
+    obs, act = buf.observations[rows, 0], buf.actions[rows, 0]
+    with torch.no_grad():
+        q = torch.min(torch.cat(sac.critic(torch.as_tensor(obs, dtype=torch.float32),
+                                           torch.as_tensor(act, dtype=torch.float32)), 1),
+                      1)[0].numpy()
+    step, episode = buf.steps[rows, 0], buf.episodes[rows, 0]
+    k = episode % len(buf._ep_owner)            # the buffer's episode table
+    closed = (buf._ep_owner[k] == episode) & (buf._ep_last[k] >= 0)
+    kinds = (('success', closed & buf._ep_success[k]),
+             ('failed', closed & ~buf._ep_success[k]))
+    for name, mask in kinds:
+        for t in (0, 5, 10, 15, 19):
+            m = mask & (step == t)
+            if m.any():
+                print('  %s episodes, t = %2d (%4d transitions): Q %6.2f, reward %.3f, '
+                      '|ee - object| %.3f m, |object - goal| %.3f m' % (
+                          name, t, m.sum(), q[m].mean(), buf.rewards[rows, 0][m].mean(),
+                          np.linalg.norm(obs[m][:, :2], axis=1).mean(),
+                          np.linalg.norm(obs[m][:, 2:4], axis=1).mean()))
 
 
 def train(args) -> int:
