@@ -158,9 +158,10 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
     :param tau: the target critics' Polyak factor; another than the default names the
         runs after it (``_tau0.001``).
     :param om_time_limit: how the Object-Moving runs' critic treats the time limit
-        (``lifespan-train --time-limit``); another than the task's rule names them after it
-        (``_tlterminal``). The door runs keep theirs (terminal: bootstrapping it is what
-        made SAC un-learn the door).
+        (``lifespan-train --time-limit``); another than ``task`` names them after it
+        (``_tlbootstrap``: the grid before 2026-12-24, ``_tlterminal``: the task's rule
+        since, named apart). The door runs keep theirs (terminal: bootstrapping it is
+        what made SAC un-learn the door).
     :param target_entropy: SAC's entropy target of every run (None: -dim(action)); given,
         it names the runs after it (``_te-5.0``).
     """

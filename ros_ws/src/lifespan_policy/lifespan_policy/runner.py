@@ -150,8 +150,8 @@ def main(argv=None) -> int:
                              '-dim(action))')
     parser.add_argument('--arn-mode', choices=('linear', 'log'), default=d.arn_mode)
     parser.add_argument('--time-limit', choices=tuple(TIME_LIMITS), default='task',
-                        help='the critic at the time limit: the task rule (Object-Moving '
-                             'bootstraps, Door-Opening does not), or bootstrap / terminal')
+                        help='the critic at the time limit: the task rule (neither task '
+                             'bootstraps it: T ends the episode), or bootstrap / terminal')
     parser.add_argument('--checkpoint-every', type=int, default=DEFAULT_CHECKPOINT_EVERY,
                         help='episodes')
     parser.add_argument('--env', action='append', default=[], metavar='FIELD=VALUE',

@@ -62,9 +62,8 @@ class TrainConfig:
     :param env_overrides: fields of the task's config to change (e.g. ``goal_radius_m``;
         on the graph path these are the robot node's parameters).
     :param bootstrap_time_limit: whether the critic bootstraps at the time limit (SB3's
-        ``handle_timeout_termination``); None: the task's default, True for Object-Moving
-        and False for Door-Opening, whose T = 6 ends the task (see
-        :attr:`time_limit_bootstrap`).
+        ``handle_timeout_termination``); None: the task's default, False for both tasks,
+        whose T ends the episode (see :attr:`time_limit_bootstrap`).
     :param learning_rate: Adam's step of the actor, the critics and the entropy
         coefficient (the paper gives none; SB3's default 3e-4).
     :param tau: the target critics' Polyak factor (the paper gives none; SB3's 0.005).
@@ -131,12 +130,18 @@ class TrainConfig:
         """
         Return whether SB3 bootstraps Q at the time limit (``handle_timeout_termination``).
 
-        Door-Opening: no. Its observation has no time, T = 6 is part of the task and
-        success ends the episode without a bootstrap, so bootstrapping at the time limit
-        values holding the door short of the target at r / (1 - gamma), about 100 steps
-        of reward, against at most 6 for opening it: SAC learnt to open it (92% of the
-        episodes by 1,500 steps) and then un-learnt it, ending at 0.30-0.37 rad (README,
-        "Why SAC did not open the door").
+        By default no, for either task: the paper's episode ends at T, the observation has
+        no time, and success ends the episode without a bootstrap.
+
+        - Door-Opening: bootstrapping at the time limit values holding the door short of
+          the target at r / (1 - gamma), about 100 steps of reward, against at most 6 for
+          opening it: SAC learnt to open it (92% of the episodes by 1,500 steps) and then
+          un-learnt it, ending at 0.30-0.37 rad (README, "Why SAC did not open the door").
+        - Object-Moving (every task reward negative): a failed episode's states end only
+          at the time limit, so with a bootstrap nothing anchors their value; the critic
+          overestimated them (above 0, growing along the episode) and the policy stopped
+          finishing on Tool3 (baseline >= 90% on 2 of 5 seeds bootstrapped, on every seed
+          without; README, "The time limit as the episode's end").
         """
         if self.bootstrap_time_limit is not None:
             return bool(self.bootstrap_time_limit)

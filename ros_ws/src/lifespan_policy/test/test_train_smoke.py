@@ -57,7 +57,7 @@ def test_env_overrides_from_the_command_line_are_parsed_and_checked():
 
 
 @pytest.mark.parametrize('task,name,bootstraps', [
-    ('object_moving', 'task', True), ('object_moving', 'terminal', False),
+    ('object_moving', 'task', False), ('object_moving', 'bootstrap', True),
     ('door_opening', 'task', False), ('door_opening', 'bootstrap', True)])
 def test_the_time_limit_setting_reaches_the_replay_buffer(task, name, bootstraps):
     from lifespan_policy.train import make_env, make_sac, TIME_LIMITS

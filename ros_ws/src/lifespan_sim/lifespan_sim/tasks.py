@@ -36,8 +36,10 @@ class Task:
     measure_name = ''
     #: the paper's credit-assignment decay gamma_b for this task (its table).
     gamma_b = 0.95
-    #: whether the critic bootstraps at the time limit (see lifespan_policy.train).
-    time_limit_bootstrap = True
+    #: whether the critic bootstraps at the time limit (see lifespan_policy.train). The
+    #: paper's episode ends at T and neither task's observation has the time, so neither
+    #: task bootstraps it.
+    time_limit_bootstrap = False
     #: SAC options beyond SB3's defaults for this task (see lifespan_policy.train).
     sac_options: Dict = {}
     #: config fields sim_node offers as parameters: name -> (low, high, description).
@@ -129,8 +131,6 @@ class DoorOpeningTask(Task):
     action_size, observation_size = 3, 5
     measure_name = 'door_angle_rad'
     gamma_b = 0.9
-    # T = 6 ends the task and the observation has no time: see lifespan_policy.train.
-    time_limit_bootstrap = False
     sac_options = {'ent_coef': 0.05}
 
     def outcome(self, obs, steps: int) -> Outcome:
