@@ -217,3 +217,34 @@ def test_the_life_factor_stays_defined_where_a_tool_breaks_in_its_first_executio
     row = [line for line in reproduce.paper_markdown(runs).splitlines()
            if line.startswith('| tool2 | 6.49× |')][0]
     assert 'none defined (where both reach 90%, a mean RUL <= 0)' in row
+
+
+def test_the_log_normalisation_names_only_the_runs_it_changes():
+    runs = reproduce.paper_grid(seeds=1, om_time_limit='terminal', arn_mode='log')
+    changed = [r for r in runs if r.method in ('ours', 'torque')]
+    others = [r for r in runs if r.method not in ('ours', 'torque')]
+    assert changed and all('_arnlog_s0' in r.name
+                           and r.train_args()[-2:] == ['--arn-mode', 'log'] for r in changed)
+    assert [r.name for r in changed if r.task == 'object_moving'][0] == (
+        'object_moving_tool1_ours_tlterminal_arnlog_s0')
+    assert others and all('arn' not in r.name and '--arn-mode' not in r.train_args()
+                          for r in others)
+    paper = {r.name for r in reproduce.paper_grid(seeds=1, om_time_limit='terminal')}
+    assert {r.name for r in others} <= paper
+    with pytest.raises(ValueError, match='arn_mode'):
+        reproduce.paper_grid(arn_mode='sqrt')
+    with pytest.raises(SystemExit) as stop:
+        reproduce.main(['--arn-mode', 'sqrt', '--list'])
+    assert stop.value.code == 2
+
+
+def test_the_elapsed_time_names_the_object_moving_runs_and_leaves_the_door_alone():
+    runs = reproduce.paper_grid(seeds=1, om_time_limit='terminal', om_observe_time=True)
+    om = [r for r in runs if r.task == 'object_moving']
+    door = [r for r in runs if r.task == 'door_opening']
+    assert om and all(r.name.endswith('_tlterminal_tobs_s0')
+                      and r.train_args()[-1] == '--observe-time' for r in om)
+    assert door and all('tobs' not in r.name and '--observe-time' not in r.train_args()
+                        for r in door)
+    listed = reproduce.main(['--om-observe-time', '--list', '--only', '*tool1_ours*'])
+    assert listed == 0

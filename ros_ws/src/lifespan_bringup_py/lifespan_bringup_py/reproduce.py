@@ -53,6 +53,8 @@ DOOR_METHODS = ('ours', 'baseline')
 PAPER_BATCH = TrainConfig.batch_size
 #: SAC's step and Polyak factor of the grid (the paper gives none: SB3's defaults).
 DEFAULT_LR, DEFAULT_TAU = TrainConfig.learning_rate, TrainConfig.tau
+#: the life reward's normalisations (TrainConfig.arn_mode) and the methods that have one
+ARN_MODES, ARN_METHODS = ('linear', 'log'), ('ours', 'torque')
 #: the paper's figures (Q1-Q4): improvement of ours over baseline in mean RUL
 PAPER = {'object_moving': '1.33-8.01x across Tools 1-4',
          ('door_opening', 'tool1'): 4.61, ('door_opening', 'tool2'): 6.49}
@@ -143,7 +145,8 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
                door_env: Tuple[str, ...] = (), om_episodes: Optional[int] = None,
                batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
                tau: float = DEFAULT_TAU, om_time_limit: str = 'task',
-               target_entropy: Optional[float] = None) -> List[Run]:
+               target_entropy: Optional[float] = None, arn_mode: str = 'linear',
+               om_observe_time: bool = False) -> List[Run]:
     """
     Return the grid's runs, seed by seed (see the module docstring).
 
@@ -164,6 +167,11 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
         what made SAC un-learn the door).
     :param target_entropy: SAC's entropy target of every run (None: -dim(action)); given,
         it names the runs after it (``_te-5.0``).
+    :param arn_mode: the life reward's normalisation of the methods that have one
+        (``ours``, ``torque``): ``linear`` (the paper) or ``log`` (``lifespan-train
+        --arn-mode log``, those runs named ``_arnlog``; the others' runs are unchanged).
+    :param om_observe_time: the Object-Moving runs see t / T (``lifespan-train
+        --observe-time``; named ``_tobs``); the door runs are unchanged.
     """
     if seeds < 1:
         raise ValueError('seeds must be >= 1, got %d' % seeds)
@@ -173,15 +181,27 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
     door = ('--timesteps', str(door_timesteps), '--episodes', str(door_episodes))
     batch_variant = sac_variant(batch_size, learning_rate, tau, target_entropy=target_entropy)
     om_variant = sac_variant(batch_size, learning_rate, tau, om_time_limit, target_entropy)
+    if om_observe_time:
+        om_variant = ('_'.join(n for n in (om_variant[0], 'tobs') if n),
+                      om_variant[1] + ('--observe-time',))
     door_variant = env_variant(tuple(door_env))
     door_variant = ('_'.join(n for n in (door_variant[0], batch_variant[0]) if n),
                     door_variant[1] + batch_variant[1])
+    if arn_mode not in ARN_MODES:
+        raise ValueError('arn_mode must be one of %s, got %r' % (ARN_MODES, arn_mode))
+
+    def variant(base: Tuple[str, Tuple[str, ...]], method: str) -> Tuple[str, Tuple[str, ...]]:
+        if arn_mode == 'linear' or method not in ARN_METHODS:
+            return base
+        return ('_'.join(n for n in (base[0], 'arn' + arn_mode) if n),
+                base[1] + ('--arn-mode', arn_mode))
+
     runs = []
     for seed in range(seeds):
-        runs += [Run('object_moving', t, m, seed, om, om_variant) for t in om_tools
+        runs += [Run('object_moving', t, m, seed, om, variant(om_variant, m)) for t in om_tools
                  for m in om_methods]
-        runs += [Run('door_opening', t, m, seed, door, door_variant) for t in door_tools
-                 for m in door_methods]
+        runs += [Run('door_opening', t, m, seed, door, variant(door_variant, m))
+                 for t in door_tools for m in door_methods]
     return runs
 
 
@@ -521,6 +541,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help='the Object-Moving critic at the time limit (lifespan-train '
                              '--time-limit; another than the task rule names the runs '
                              'after it, e.g. _tlterminal)')
+    parser.add_argument('--arn-mode', choices=ARN_MODES, default='linear',
+                        help="the life reward's normalisation of ours and torque (the "
+                             "paper's linear; log names those runs _arnlog)")
+    parser.add_argument('--om-observe-time', action='store_true',
+                        help='the Object-Moving runs see t / T (lifespan-train '
+                             '--observe-time, outside the paper; named _tobs)')
     parser.add_argument('--trials', type=int, default=100, help='evaluation trials per run')
     parser.add_argument('--only', default='*', help='fnmatch pattern over run names')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
@@ -545,7 +571,9 @@ def main(argv=None) -> int:
                                       om_episodes=args.episodes, batch_size=args.batch_size,
                                       learning_rate=args.learning_rate, tau=args.tau,
                                       om_time_limit=args.om_time_limit,
-                                      target_entropy=args.target_entropy)
+                                      target_entropy=args.target_entropy,
+                                      arn_mode=args.arn_mode,
+                                      om_observe_time=args.om_observe_time)
                 if fnmatch.fnmatch(r.name, args.only)]
     except ValueError as exc:
         parser.error(str(exc))

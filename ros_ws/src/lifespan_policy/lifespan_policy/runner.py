@@ -152,6 +152,9 @@ def main(argv=None) -> int:
     parser.add_argument('--time-limit', choices=tuple(TIME_LIMITS), default='task',
                         help='the critic at the time limit: the task rule (neither task '
                              'bootstraps it: T ends the episode), or bootstrap / terminal')
+    parser.add_argument('--observe-time', action='store_true',
+                        help='append t / T to the observation (outside the paper; '
+                             'in-process runs only)')
     parser.add_argument('--checkpoint-every', type=int, default=DEFAULT_CHECKPOINT_EVERY,
                         help='episodes')
     parser.add_argument('--env', action='append', default=[], metavar='FIELD=VALUE',
@@ -178,7 +181,8 @@ def main(argv=None) -> int:
                              learning_rate=args.learning_rate, tau=args.tau,
                              target_entropy=args.target_entropy,
                              env_overrides=overrides, fea_model=args.fea_model,
-                             bootstrap_time_limit=TIME_LIMITS[args.time_limit])
+                             bootstrap_time_limit=TIME_LIMITS[args.time_limit],
+                             observe_time=args.observe_time)
     except ValueError as exc:
         parser.error(str(exc))
     try:

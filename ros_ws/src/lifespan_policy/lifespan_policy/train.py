@@ -23,7 +23,7 @@ from typing import Callable, Dict, List, Optional
 from lifespan_fea.damage import RUL_CAP
 from lifespan_policy.arn import ArnConfig
 from lifespan_policy.buffer import LifespanReplayBuffer
-from lifespan_policy.wrappers import LifespanInfo
+from lifespan_policy.wrappers import ElapsedTime, LifespanInfo
 from lifespan_sim.tasks import TASK_RULES
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -70,6 +70,9 @@ class TrainConfig:
     :param target_entropy: the entropy the automatic coefficient holds the policy to; None:
         SB3's ``'auto'``, -dim(action) (-2 on Object-Moving). The paper gives none. Moot on
         the door, whose coefficient is fixed (its ``sac_options``).
+    :param observe_time: append t / T to the observation (:class:`~lifespan_policy.wrappers.
+        ElapsedTime`; outside the paper, whose observation has no time). In-process runs
+        only: the graph's messages and ``policy_node`` carry the task's observation.
     :param fea_model: the FEA model of the in-process RUL, ``'plane_stress'`` (the paper's)
         or ``'plate'`` (with bending; :attr:`lifespan_fea.rul.FeaConfig.model`). On the
         graph path fea_node's ``model`` parameter decides.
@@ -92,6 +95,7 @@ class TrainConfig:
     sac_kwargs: Dict = field(default_factory=dict)
     env_overrides: Dict = field(default_factory=dict)
     bootstrap_time_limit: Optional[bool] = None
+    observe_time: bool = False
     fea_model: str = 'plane_stress'
 
     def __post_init__(self):
@@ -178,7 +182,11 @@ def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None
     """Build the wrapped task env of a run."""
     from lifespan_sim.tasks import make_task_env
     env = make_task_env(config.task, tool=config.tool, **config.env_overrides)
-    return LifespanInfo(env, estimator, log, measure=TASK_MEASURES[config.task][1])
+    measure = TASK_MEASURES[config.task][1]
+    if config.observe_time:          # inside LifespanInfo, which the checkpoint's state reads
+        env = ElapsedTime(env, env.unwrapped.config.max_episode_steps)
+        return LifespanInfo(env, estimator, log, measure=lambda obs: measure(obs[:-1]))
+    return LifespanInfo(env, estimator, log, measure=measure)
 
 
 #: SAC options of a task beyond SB3's defaults (``TrainConfig.sac_kwargs`` overrides them).

@@ -1,6 +1,9 @@
 """
 The gymnasium wrapper that puts an episode's tool life into its terminal ``info``.
 
+(And :class:`ElapsedTime`, an option outside the paper: the episode's elapsed share in
+the observation.)
+
 In SB3 the terminal transition is stored (``replay_buffer.add``) after the env's ``step``
 returns, so the end of ``step`` is one clean place for the FEA call: the wrapper collects
 the episode's loads, asks its estimator for the RUL when the episode ends, and puts it in
@@ -107,3 +110,43 @@ class LifespanInfo(gym.Wrapper):
             info['rul_error'] = 'the estimate is not finite (%r)' % rul
             return math.nan
         return rul
+
+
+class ElapsedTime(gym.Wrapper):
+    """
+    Appends t / T, the share of the episode's steps taken, to the observation.
+
+    An option outside the paper (whose observation has no time), for runs whose time limit
+    ends the episode for the critic: without the time, a state met at the last step (worth
+    one reward) and the same state met at the first (worth up to T) are one state to the
+    critic. 0 after ``reset``, 1 at the time limit. In-process runs only: the graph's
+    messages carry the task's observation.
+
+    :param env: the task env, to be wrapped in turn by :class:`LifespanInfo`.
+    :param max_steps: T, the task's ``max_episode_steps``.
+    """
+
+    def __init__(self, env: gym.Env, max_steps: int):
+        super().__init__(env)
+        if int(max_steps) < 1:
+            raise ValueError('max_steps must be >= 1, got %r' % max_steps)
+        self.max_steps = int(max_steps)
+        box = env.observation_space
+        self.observation_space = gym.spaces.Box(
+            np.append(box.low, 0.0).astype(box.dtype), np.append(box.high, 1.0).astype(box.dtype),
+            dtype=box.dtype)
+        self._steps = 0
+
+    def _observe(self, obs):
+        share = min(self._steps, self.max_steps) / self.max_steps
+        return np.append(obs, share).astype(self.observation_space.dtype)
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._steps = 0
+        return self._observe(obs), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._steps += 1
+        return self._observe(obs), reward, terminated, truncated, info

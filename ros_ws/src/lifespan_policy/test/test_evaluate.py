@@ -104,3 +104,17 @@ def test_evaluate_and_report_of_a_trained_run(tmp_path):
     assert [t['success'] for t in p['trials']] == [t['success'] for t in r['trials']]
     with pytest.raises(ValueError, match='fea_model must be one of'):
         TrainConfig(fea_model='shell')
+
+
+def test_a_run_that_observes_the_time_is_evaluated_with_it(tmp_path):
+    from lifespan_policy.runner import main as train_main
+    assert train_main(['--tool', 'tool1', '--method', 'baseline', '--timesteps', '60',
+                       '--learning-starts', '40', '--observe-time',
+                       '--out', str(tmp_path / 'r0')]) == 0
+    assert evaluate_main([str(tmp_path / 'r0'), '--trials', '2',
+                          '--out', str(tmp_path / 'eval')]) == 0
+    r = json.loads((tmp_path / 'eval' / 'r0.json').read_text())
+    assert r['config']['observe_time'] is True and len(r['trials']) == 2
+    from lifespan_policy import checkpoint
+    sac, _ = checkpoint.load_policy(tmp_path / 'r0' / 'checkpoint.zip')
+    assert sac.observation_space.shape == (5,)

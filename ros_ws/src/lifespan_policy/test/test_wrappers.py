@@ -59,3 +59,23 @@ def test_non_finite_data_ends_the_episode_and_is_never_returned(env, monkeypatch
     assert np.array_equal(obs, good) and np.all(np.isfinite(obs))
     assert 'observation' in info['bad_data'] and 'episode 0' in info['bad_data']
     assert w.bad_data_events == 1 and len(logs) == 1
+
+
+def test_the_elapsed_time_is_the_share_of_the_steps_taken(env):
+    from gymnasium.utils.env_checker import check_env
+    from lifespan_policy.wrappers import ElapsedTime
+    w = ElapsedTime(env, env.config.max_episode_steps)
+    check_env(w, skip_render_check=True)
+    w = LifespanInfo(w, measure=lambda obs: float(np.linalg.norm(obs[2:4])))
+    obs, _ = w.reset(seed=3)
+    assert obs.shape == (5,) and obs[-1] == 0.0 and w.observation_space.contains(obs)
+    shares, done = [], False
+    while not done:
+        obs, _, terminated, truncated, info = w.step([-1.0, 0.0])   # away: to the time limit
+        shares.append(float(obs[-1]))
+        done = terminated or truncated
+    assert truncated and not terminated
+    assert info['task_measure'] == pytest.approx(np.linalg.norm(obs[2:4]))
+    assert shares == pytest.approx([t / 20 for t in range(1, 21)]) and shares[-1] == 1.0
+    with pytest.raises(ValueError, match='max_steps'):
+        ElapsedTime(env, 0)
