@@ -82,11 +82,9 @@ def by_step(buf, sac, rows: np.ndarray) -> None:
         q = torch.min(torch.cat(sac.critic(torch.as_tensor(obs, dtype=torch.float32),
                                            torch.as_tensor(act, dtype=torch.float32)), 1),
                       1)[0].numpy()
-    step, episode = buf.steps[rows, 0], buf.episodes[rows, 0]
-    k = episode % len(buf._ep_owner)            # the buffer's episode table
-    closed = (buf._ep_owner[k] == episode) & (buf._ep_last[k] >= 0)
-    kinds = (('success', closed & buf._ep_success[k]),
-             ('failed', closed & ~buf._ep_success[k]))
+    step = buf.steps[rows, 0]
+    closed, success, _, _ = buf.episode_outcome(rows, np.zeros(len(rows), dtype=np.int64))
+    kinds = (('success', success), ('failed', closed & ~success))
     for name, mask in kinds:
         for t in (0, 5, 10, 15, 19):
             m = mask & (step == t)

@@ -153,15 +153,27 @@ class LifespanReplayBuffer(ReplayBuffer):
         self._open(int(self._current[env]))
         self._t[env] = 0
 
+    def episode_outcome(self, batch_inds: np.ndarray, env_indices: np.ndarray):
+        """
+        Return what is known of the episodes of the given transitions.
+
+        ``(closed, success, last, value)``, one entry per transition: whether its episode
+        has ended (and is still in the episode table), whether it succeeded, its last step
+        T (-1 while running) and its value (the RUL, or the torque; NaN while running or
+        when none was estimated).
+        """
+        episode = self.episodes[batch_inds, env_indices]
+        k = episode % len(self._ep_owner)
+        closed = (episode >= 0) & (self._ep_owner[k] == episode) & (self._ep_last[k] >= 0)
+        return (closed, closed & self._ep_success[k], np.where(closed, self._ep_last[k], -1),
+                np.where(closed, self._ep_value[k], np.nan))
+
     def life_rewards(self, batch_inds: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         """Return gamma_b^(T - t) R_life for the given transitions (0 where none)."""
         if self.life_reward == 'none':
             return np.zeros(len(batch_inds))
-        episode = self.episodes[batch_inds, env_indices]
-        k = episode % len(self._ep_owner)
-        live = (episode >= 0) & (self._ep_owner[k] == episode) & (self._ep_last[k] >= 0)
-        value = self._ep_value[k]
-        ok = live & self._ep_success[k] & np.isfinite(value)
+        _, success, last, value = self.episode_outcome(batch_inds, env_indices)
+        ok = success & np.isfinite(value)
         out = np.zeros(len(batch_inds))
         if not ok.any():
             return out
@@ -170,7 +182,7 @@ class LifespanReplayBuffer(ReplayBuffer):
         else:                                   # static: R = -1 / eta + 1
             r = 1.0 - 1.0 / value[ok]
         t = self.steps[batch_inds, env_indices][ok]
-        out[ok] = self.gamma_b ** (self._ep_last[k][ok] - t) * r
+        out[ok] = self.gamma_b ** (last[ok] - t) * r
         return out
 
     def _get_samples(self, batch_inds: np.ndarray, env=None) -> ReplayBufferSamples:

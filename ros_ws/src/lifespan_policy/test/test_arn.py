@@ -85,9 +85,9 @@ def test_relabelled_rewards_credit_weights_and_success_gating():
     _episode(buf, 3, rul=10.0, task_success=True)       # bounds (10, 10): R_life 0
     _episode(buf, 2, rul=30.0, task_success=True)       # bounds (10, 30)
     _episode(buf, 2, rul=20.0, task_success=False)      # failed: no life reward, no update
-    _episode(buf, 2)                                     # still running: 1 of 2 added
+    _episode(buf, 2)                                     # no value, no success
     buf.add(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 1)), np.array([-1.0]),
-            np.array([False]), [{}])
+            np.array([False]), [{}])                     # still running
     # Bounds from successful episodes only, as the paper: (10, 30) after a full update
     # with alpha_s = 1 and beta = 0.
     assert (buf.normalizer.lower, buf.normalizer.upper) == (10.0, 30.0)
@@ -97,7 +97,13 @@ def test_relabelled_rewards_credit_weights_and_success_gating():
     assert r[:3] == pytest.approx([-1, -1, -1])
     assert r[3:5] == pytest.approx([-1 + 0.5, -1 + 1.0])
     assert r[5:7] == pytest.approx([-1, -1])                    # not successful
-    assert r[7:10] == pytest.approx([-1, -1, -1])               # running: nothing yet
+    assert r[7:10] == pytest.approx([-1, -1, -1])               # no value; running
+    # What the buffer knows of each transition's episode (the public view of the table).
+    closed, success, last, value = buf.episode_outcome(np.arange(10), np.zeros(10, int))
+    assert closed.tolist() == [True] * 9 + [False]
+    assert success.tolist() == [True] * 5 + [False] * 5
+    assert last.tolist() == [2, 2, 2, 1, 1, 1, 1, 1, 1, -1]
+    assert value[:7].tolist() == [10, 10, 10, 30, 30, 20, 20] and np.isnan(value[7:]).all()
 
 
 def test_the_sampled_reward_follows_the_current_bounds():
