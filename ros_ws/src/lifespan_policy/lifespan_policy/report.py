@@ -197,7 +197,7 @@ def _bar_factors(methods: Dict) -> List[str]:
 def plot_bars(grouped: Dict, path: pathlib.Path) -> None:
     """Draw ``rul_bars.png`` (module docstring)."""
     keys = sorted(grouped)
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 4), squeeze=False)
+    fig, axes = plt.subplots(1, len(keys), figsize=(5.4 * len(keys), 4.2), squeeze=False)
     for ax, key in zip(axes[0], keys):
         methods = sorted(grouped[key])
         for i, method in enumerate(methods):
