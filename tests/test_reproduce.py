@@ -182,6 +182,13 @@ def test_the_convergence_rule_sets_apart_seeds_where_a_method_did_not_converge()
     runs[('object_moving', 'tool1', 'ours')][0]['success_rate'] = 0.5
     runs[('object_moving', 'tool1', 'ours')][1]['success_rate'] = 0.5
     assert 'none (no seed where both reach 90%)' in reproduce.paper_markdown(runs)
+    assert 'log normalisation' not in reproduce.paper_markdown(runs)
+    # Runs of ours with log ARN (labelled ours_log) get a Q1 table of their own.
+    runs[('object_moving', 'tool1', 'ours_log')] = {0: run(300.0, 0.96), 1: run(20.0, 0.85)}
+    log = reproduce.paper_markdown(runs).split('## Q1 with the log normalisation')[1]
+    row = [line for line in log.splitlines() if line.startswith('| tool1 |')][0]
+    assert row.startswith('| tool1 | 3× geometric mean (s0 3; 1 seed(s)) | s1 2× (success '
+                          '0.85 / 0.99) |') and row.endswith('| 0.91 | 0.97 |')
 
 
 def test_the_static_and_torque_tables_follow_the_convergence_rule_too():

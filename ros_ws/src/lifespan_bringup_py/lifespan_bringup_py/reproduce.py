@@ -450,6 +450,19 @@ def _success(runs: Dict, task: str, tool: str, method: str) -> str:
     return '%.2f' % float(np.mean([s['success_rate'] for s in seeds.values()]))
 
 
+def _q1_rows(runs: Dict, method: str) -> List[str]:
+    """Return Q1's table rows of ``method`` against the baseline, one per tool."""
+    om, rows = 'object_moving', []
+    for tool in OM_TOOLS:
+        split = comparable_factor(runs, om, tool, method)
+        rows.append('| %s | %s | %s | %s | %s | %s | %s |' % (
+            tool, _comparable(split), _apart(split),
+            _x(paired_factor(runs, om, tool, method)),
+            _x(paired_factor(runs, om, tool, method, key='rul_mean_success')),
+            _success(runs, om, tool, method), _success(runs, om, tool, 'baseline')))
+    return rows
+
+
 def paper_markdown(runs: Dict) -> str:
     """Return ``paper.md``: each of the paper's figures beside ours (:func:`summaries`)."""
     om = 'object_moving'
@@ -464,13 +477,12 @@ def paper_markdown(runs: Dict) -> str:
              '| tool | comparable | not comparable | all seeds | the same, successful '
              'trials only | success ours | success baseline |',
              '|---|---|---|---|---|---|---|']
-    for tool in OM_TOOLS:
-        split = comparable_factor(runs, om, tool, 'ours')
-        lines.append('| %s | %s | %s | %s | %s | %s | %s |' % (
-            tool, _comparable(split), _apart(split),
-            _x(paired_factor(runs, om, tool, 'ours')),
-            _x(paired_factor(runs, om, tool, 'ours', key='rul_mean_success')),
-            _success(runs, om, tool, 'ours'), _success(runs, om, tool, 'baseline')))
+    lines += _q1_rows(runs, 'ours')
+    if any(key[0] == om and key[2] == 'ours_log' for key in runs):
+        lines += ['', '## Q1 with the log normalisation (outside the paper: `--arn-mode log`)',
+                  '', '| tool | comparable | not comparable | all seeds | the same, '
+                  'successful trials only | success ours_log | success baseline |',
+                  '|---|---|---|---|---|---|---|'] + _q1_rows(runs, 'ours_log')
     lines += ['', '## Q2: ARN against a static reward (paper: ARN higher and steadier on '
               'all four tools)', '', '| tool | ours / static | success static |',
               '|---|---|---|']
