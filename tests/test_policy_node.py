@@ -84,3 +84,11 @@ def test_bad_policy_parameters_are_refused(ros_context, tmp_path, trained):
     with pytest.raises(Exception, match='executions'):
         PolicyNode(context=ros_context, parameter_overrides=[
             Parameter('checkpoint', value=good), Parameter('executions', value=0)])
+    # A run that saw t / T (--observe-time) needs an observation the graph does not carry.
+    timed = tmp_path / 'timed'
+    run(TrainConfig(method='baseline', tool='tool1', observe_time=True, learning_starts=10),
+        20, timed, checkpoint_every=5)
+    with pytest.raises(ValueError, match='takes 5 observations and gives 2 actions; task '
+                                         'object_moving has 4 and 2'):
+        PolicyNode(context=ros_context, parameter_overrides=[
+            Parameter('checkpoint', value=str(timed / 'checkpoint.zip'))])
