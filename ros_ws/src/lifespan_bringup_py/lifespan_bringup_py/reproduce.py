@@ -40,6 +40,7 @@ import tempfile
 import time
 from typing import Dict, List, Optional, Tuple
 
+from lifespan_policy.arn import MODES as ARN_MODES
 from lifespan_policy.report import CONVERGED, converged
 from lifespan_policy.train import TIME_LIMITS, TrainConfig
 from lifespan_tools.atomic import atomic_write
@@ -53,8 +54,8 @@ DOOR_METHODS = ('ours', 'baseline')
 PAPER_BATCH = TrainConfig.batch_size
 #: SAC's step and Polyak factor of the grid (the paper gives none: SB3's defaults).
 DEFAULT_LR, DEFAULT_TAU = TrainConfig.learning_rate, TrainConfig.tau
-#: the life reward's normalisations (TrainConfig.arn_mode) and the methods that have one
-ARN_MODES, ARN_METHODS = ('linear', 'log'), ('ours', 'torque')
+#: the methods whose life reward ARN normalises (TrainConfig.arn_mode applies to them)
+ARN_METHODS = ('ours', 'torque')
 #: the paper's figures (Q1-Q4): improvement of ours over baseline in mean RUL
 PAPER = {'object_moving': '1.33-8.01x across Tools 1-4',
          ('door_opening', 'tool1'): 4.61, ('door_opening', 'tool2'): 6.49}
@@ -104,6 +105,12 @@ def env_variant(overrides: Tuple[str, ...]) -> Tuple[str, Tuple[str, ...]]:
         name.append(field.strip() + ''.join(c for c in value.strip() if c.isalnum() or c == '.'))
         args += ['--env', '%s=%s' % (field.strip(), value.strip())]
     return '_'.join(name), tuple(args)
+
+
+def extend_variant(variant: Tuple[str, Tuple[str, ...]], name: str,
+                   args: Tuple[str, ...]) -> Tuple[str, Tuple[str, ...]]:
+    """Return :attr:`Run.variant` ``variant`` with ``name`` and ``args`` added after it."""
+    return '_'.join(n for n in (variant[0], name) if n), variant[1] + tuple(args)
 
 
 def sac_variant(batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
@@ -182,19 +189,15 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
     batch_variant = sac_variant(batch_size, learning_rate, tau, target_entropy=target_entropy)
     om_variant = sac_variant(batch_size, learning_rate, tau, om_time_limit, target_entropy)
     if om_observe_time:
-        om_variant = ('_'.join(n for n in (om_variant[0], 'tobs') if n),
-                      om_variant[1] + ('--observe-time',))
-    door_variant = env_variant(tuple(door_env))
-    door_variant = ('_'.join(n for n in (door_variant[0], batch_variant[0]) if n),
-                    door_variant[1] + batch_variant[1])
+        om_variant = extend_variant(om_variant, 'tobs', ('--observe-time',))
+    door_variant = extend_variant(env_variant(tuple(door_env)), *batch_variant)
     if arn_mode not in ARN_MODES:
         raise ValueError('arn_mode must be one of %s, got %r' % (ARN_MODES, arn_mode))
 
     def variant(base: Tuple[str, Tuple[str, ...]], method: str) -> Tuple[str, Tuple[str, ...]]:
         if arn_mode == 'linear' or method not in ARN_METHODS:
             return base
-        return ('_'.join(n for n in (base[0], 'arn' + arn_mode) if n),
-                base[1] + ('--arn-mode', arn_mode))
+        return extend_variant(base, 'arn' + arn_mode, ('--arn-mode', arn_mode))
 
     runs = []
     for seed in range(seeds):

@@ -18,6 +18,7 @@ import time
 from typing import List
 
 from lifespan_policy import checkpoint
+from lifespan_policy.arn import MODES as ARN_MODES
 from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METHODS, TASKS,
                                    TIME_LIMITS, TrainConfig)
 from lifespan_tools.atomic import atomic_write
@@ -148,7 +149,7 @@ def main(argv=None) -> int:
     parser.add_argument('--target-entropy', type=float, default=d.target_entropy,
                         help="the entropy SAC's automatic coefficient aims at (default: "
                              '-dim(action))')
-    parser.add_argument('--arn-mode', choices=('linear', 'log'), default=d.arn_mode)
+    parser.add_argument('--arn-mode', choices=ARN_MODES, default=d.arn_mode)
     parser.add_argument('--time-limit', choices=tuple(TIME_LIMITS), default='task',
                         help='the critic at the time limit: the task rule (neither task '
                              'bootstraps it: T ends the episode), or bootstrap / terminal')
