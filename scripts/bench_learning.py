@@ -37,6 +37,8 @@ from lifespan_fea.rul import ToolModel
 from lifespan_fea.service import default_cache_dir
 from lifespan_policy.train import (EpisodeRecorder, fea_estimator, make_env, make_sac,
                                    TrainConfig)
+from lifespan_tools.history import LoadHistory
+import numpy as np
 import torch
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -127,6 +129,12 @@ def graph(config, steps, cache, external):
              'service_timeout_s': 60.0, 'retries': 2}
         env, transport = graph_env(client, p)
         transport.wait(60.0)
+        # The in-process runs get their tool model ready-made; fea_node reads its own at
+        # the first request (0.3-0.7 s from the disk cache, 5% of a 2,000-step run): ask
+        # once, with a history of no contacts, before the clock starts.
+        transport.estimate_rul(LoadHistory.from_arrays(
+            [0.0, 0.01], np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
+            min_samples=2))
         clock = {'env': 0.0, 'fea': 0.0, 'calls': 0.0}
         for name in ('reset', 'step'):
             setattr(transport, name, timed(getattr(transport, name), clock, 'calls'))

@@ -4,10 +4,13 @@ Simulator cost per step next to one SAC update (batch 32), measured in the same 
 For both tasks: env steps/s and physics substeps/s with contact recording (random actions
 around a task-solving direction), the share of a step spent in pybullet's physics alone,
 then a stable-baselines3 SAC (default MLP, CPU, one torch thread) gradient step on a batch
-of 32. Each task's env is timed with the tool-floor pair always on (``floor_guard``
-off, as before 2026-12-22) and filtered while the tool is far above the floor (the
-default, :meth:`~lifespan_sim.base.ToolTaskEnv._guard_floor`), alternately, twice each;
-the faster of each pair of runs is printed. Run: env/run.sh python scripts/sim_bench.py
+of 32. The physics is timed inside the steps (each ``stepSimulation`` call of the
+episodes, contacts and all): it is the floor of a step at the task's physics rate, so
+"stepSimulation alone / SAC update" says how low "step / SAC update" can go without
+changing the physics. Each task's env is timed with the tool-floor pair always on
+(``floor_guard`` off, as before 2026-12-22) and filtered while the tool is far above the
+floor (the default, :meth:`~lifespan_sim.base.ToolTaskEnv._guard_floor`), alternately,
+twice each; the faster of each pair of runs is printed. Run: env/run.sh python scripts/sim_bench.py
 """
 
 import platform
@@ -23,8 +26,18 @@ import torch
 
 
 def bench_env(env, policy, n_episodes: int = 5) -> dict:
+    """Time the env's steps and, inside them, pybullet's ``stepSimulation`` alone."""
     rng = np.random.default_rng(0)
     steps, t_step, t_reset = 0, 0.0, 0.0
+    physics = {'s': 0.0, 'on': False}
+    step_simulation = env.client.stepSimulation
+
+    def timed_physics():
+        t0 = time.perf_counter()
+        step_simulation()
+        if physics['on']:
+            physics['s'] += time.perf_counter() - t0
+    env.client.stepSimulation = timed_physics         # what ToolTaskEnv.move calls
     for ep in range(n_episodes):
         t0 = time.perf_counter()
         env.reset(seed=ep)
@@ -32,21 +45,16 @@ def bench_env(env, policy, n_episodes: int = 5) -> dict:
         done, k = False, 0
         while not done:
             action = policy(k, rng)
+            physics['on'] = True
             t0 = time.perf_counter()
             _, _, term, trunc, _ = env.step(action)
             t_step += time.perf_counter() - t0
+            physics['on'] = False
             steps, k = steps + 1, k + 1
             done = term or trunc
-    # Physics alone: the same number of substeps of stepSimulation, scene at rest.
-    env.reset(seed=0)
-    n_sub = steps * env.config.substeps
-    t0 = time.perf_counter()
-    for _ in range(n_sub):
-        env.client.stepSimulation()
-    t_phys = time.perf_counter() - t0
-    return {'steps_s': steps / t_step, 'substeps_s': n_sub / t_step,
+    return {'steps_s': steps / t_step, 'substeps_s': steps * env.config.substeps / t_step,
             'ms_step': 1e3 * t_step / steps, 'ms_reset': 1e3 * t_reset / n_episodes,
-            'physics_share': t_phys / t_step}
+            'ms_physics': 1e3 * physics['s'] / steps, 'physics_share': physics['s'] / t_step}
 
 
 def bench_sac(env_cls, n_updates: int = 200) -> float:
@@ -95,10 +103,12 @@ def main() -> None:
         off, on = (min(runs[g], key=lambda r: r['ms_step']) for g in (False, True))
         for label, r in (('floor pairs always on', off),
                          ('floor pairs guarded (default)', on)):
-            print('  %-34s %6.2f ms per env step (%.1f steps/s, physics alone %.0f%%), '
-                  '%.2f ms per reset, step / SAC update %.2fx' % (
-                      label, r['ms_step'], r['steps_s'], 100 * r['physics_share'],
-                      r['ms_reset'], r['ms_step'] / sac))
+            print('  %-34s %6.2f ms per env step (%.1f steps/s), of it stepSimulation '
+                  '%.2f ms (%.0f%%), %.2f ms per reset; step / SAC update %.2fx, '
+                  'stepSimulation alone / SAC update %.2fx' % (
+                      label, r['ms_step'], r['steps_s'], r['ms_physics'],
+                      100 * r['physics_share'], r['ms_reset'], r['ms_step'] / sac,
+                      r['ms_physics'] / sac))
         print('  guarded / always on: %.2fx per step (goal of the step: <= 0.5x an update)'
               % (on['ms_step'] / off['ms_step']))
 

@@ -2,10 +2,11 @@
 lifespan-bringup: configs checked before start, both modes, signals, and a node that dies.
 
 The whole graph runs for real: sim_node, fea_node and learner_node / policy_node on one
-MultiThreadedExecutor, or each as its installed executable. A tiny training writes a
-checkpoint whose episodes have RULs from fea_node's replies; policy_node then runs that
-checkpoint through a second graph. A node destroyed (one process) or SIGKILLed (processes)
-makes the orchestrator stop the rest and return 1 naming the node.
+executor (one thread; a pool with hardware_node), or each as its installed executable. A
+tiny training writes a checkpoint whose episodes have RULs from fea_node's replies;
+policy_node then runs that checkpoint through a second graph. A node destroyed (one
+process) or SIGKILLed (processes) makes the orchestrator stop the rest and return 1 naming
+the node.
 """
 
 import csv
@@ -23,6 +24,9 @@ from lifespan_bringup_py.bringup import shipped_configs
 from lifespan_bringup_py.graph_config import ConfigError
 from project_paths import ROOT
 import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 
 BRINGUP = [str(ROOT / 'env' / 'ros2-run'), 'lifespan_bringup_py', 'lifespan-bringup']
 
@@ -106,6 +110,23 @@ def test_the_training_graphs_prepare_their_own_tool_only(schemas):
         params = orchestrator.check_parameters(config, schemas)
         assert params['fea_node']['precompute_builtin'] is False, name
         assert params['fea_node']['tool'] == params['sim_node']['tool'], name
+
+
+@pytest.mark.parametrize('robot, expected', [
+    ('sim_node', SingleThreadedExecutor), ('hardware_node', MultiThreadedExecutor)])
+def test_one_process_graphs_spin_one_thread_unless_a_node_blocks_for_a_move(robot, expected):
+    """A hardware move holds its callback; the sim's lockstep calls need no pool."""
+    config = graph_config.from_mapping(
+        {'graph': 'g', 'task': 'object_moving', 'tool': 'tool1',
+         'nodes': {robot: {}, 'fea_node': {}, 'policy_node': {}}}, 'test.yaml')
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        executor = orchestrator.executor_for(config, context)
+        assert type(executor) is expected
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 def test_the_cli_refuses_a_bad_config_with_exit_2(tmp_path):

@@ -40,6 +40,9 @@ class NodeKind:
         ``worker`` (a client that does its job and exits).
     :param services: the services it serves, relative to its namespace (readiness).
     :param work: a worker's method that does its job (one-process mode).
+    :param blocks: its callbacks hold the executor for a whole robot move (a real arm's
+        move takes a control period or more); a one-process graph with such a node spins
+        a MultiThreadedExecutor so that the other callbacks are served meanwhile.
     """
 
     package: str
@@ -48,13 +51,14 @@ class NodeKind:
     role: str
     services: Tuple[str, ...] = ()
     work: str = ''
+    blocks: bool = False
 
 
 KINDS: Dict[str, NodeKind] = {k.executable: k for k in (
     NodeKind('lifespan_sim', 'sim_node', 'lifespan_sim.sim_node:SimNode', 'robot',
              ('reset', 'step')),
     NodeKind('lifespan_sim', 'hardware_node', 'lifespan_sim.hardware_node:HardwareNode',
-             'robot', ('reset', 'step')),
+             'robot', ('reset', 'step'), blocks=True),
     NodeKind('lifespan_fea', 'fea_node', 'lifespan_fea.fea_node:FeaNode', 'fea',
              ('estimate_rul',)),
     NodeKind('lifespan_policy', 'learner_node', 'lifespan_policy.learner_node:LearnerNode',

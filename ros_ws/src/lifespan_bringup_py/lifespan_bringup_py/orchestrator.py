@@ -3,9 +3,11 @@ Start a graph of nodes from a :class:`~lifespan_bringup_py.graph_config.GraphCon
 
 Two modes, one behaviour:
 
-- ``one_process``: every node is built in this process and spun by one
-  MultiThreadedExecutor (composition); the worker's job (``learner_node.train``,
-  ``policy_node.execute``) runs in its own thread.
+- ``one_process``: every node is built in this process and spun by one executor
+  (composition); the worker's job (``learner_node.train``, ``policy_node.execute``) runs
+  in its own thread. The executor is a SingleThreadedExecutor, or a MultiThreadedExecutor
+  when a node's callbacks block for a whole robot move (``hardware_node``,
+  :func:`executor_for`).
 - ``processes``: every node is its installed executable (``ros2 run`` finds the same ones)
   started with ``--ros-args --params-file`` and the namespace remap; the worker is the
   last process.
@@ -38,7 +40,8 @@ from lifespan_bringup_py.graph_config import ConfigError, GraphConfig, KINDS
 import rclpy
 from rclpy.context import Context
 from rclpy.exceptions import InvalidHandle
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
 from rclpy.logging import get_logger_effective_level, LoggingSeverity, set_logger_level
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -56,6 +59,21 @@ _TYPE_NAMES = {Parameter.Type.BOOL: 'a bool', Parameter.Type.INTEGER: 'an intege
                Parameter.Type.INTEGER_ARRAY: 'a list of integers',
                Parameter.Type.BOOL_ARRAY: 'a list of bools'}
 EXIT_OK, EXIT_DIED, EXIT_CONFIG = 0, 1, 2
+
+
+def executor_for(config: GraphConfig, context: Context):
+    """
+    Return the one-process graph's executor: one thread unless a node's callbacks block.
+
+    A sim graph's calls are lockstep (the worker waits for each reply), so one thread
+    serves them all and saves the hand-off to a pool thread per callback (5-7% of a
+    training graph's steps/s, ``bringup`` README). A node that holds its callback for a
+    whole move (:attr:`~lifespan_bringup_py.graph_config.NodeKind.blocks`) gets a pool,
+    so that parameter and other services are answered during the move.
+    """
+    if any(KINDS[kind].blocks for kind in config.nodes):
+        return MultiThreadedExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 class NodeDied(RuntimeError):
@@ -245,7 +263,7 @@ class Graph:
         config = self.config
         context = Context()
         rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
-        executor = MultiThreadedExecutor(context=context)
+        executor = executor_for(config, context)
         self.nodes = nodes = {}
         spin_error: List[BaseException] = []
         worker: Dict[str, object] = {}
@@ -278,8 +296,10 @@ class Graph:
         def start():
             for kind in config.servers:
                 build(kind)
-            executor.add_node(helper)
             spinner.start()
+            # The helper is not spun (its readiness check reads the ROS graph, as in
+            # processes mode): its parameter services would only add to the executor's
+            # wait set at every call of the run.
             _ready(helper, config.services(), config.ready_timeout_s, self._or_stop(alive))
             self.log('%s: %s ready (one process)' % (config.name, ', '.join(config.servers)))
             if config.worker:

@@ -28,6 +28,7 @@ import threading
 from typing import Optional
 
 from lifespan_fea import measure as measures
+from lifespan_fea.banded import banded_product
 from lifespan_fea.conditioning import (apply_conditioning, conditioning_matrix,
                                        ConditioningConfig)
 from lifespan_fea.damage import all_damage, DamageConfig, rul_from_damage
@@ -231,7 +232,7 @@ class ToolModel:
             block = table[rows]
         else:
             block = table[np.ix_(rows, np.concatenate([el, n_e + el, 2 * n_e + el]))]
-        h = np.asarray(w @ block)
+        h = banded_product(w, block)
         # Columns are [sxx | syy | sxy] per element: a view, no copy.
         return np.moveaxis(h.reshape(h.shape[0], 3, len(el)), 1, 0)
 
@@ -335,7 +336,7 @@ class ToolModel:
         out = np.empty((w.shape[0], len(el)))
         n, table, eo = self.mesh.n_elements, self.basis.table, el[order[:n_out]]
         g = sum(table[np.ix_(rows, k * n + eo)] * self.functionals[eo, k] for k in range(3))
-        out[:, :n_out] = w @ g
+        out[:, :n_out] = banded_product(w, g)
         if n_out < len(el):
             inner = el[order[n_out:]]
             out[:, n_out:] = self.measure_of(self.stresses_from(w, rows, inner), inner)
