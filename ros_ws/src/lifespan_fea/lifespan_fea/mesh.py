@@ -192,8 +192,8 @@ def _corners(tool: Tool, min_turn_deg: float = 5.0) -> np.ndarray:
     return np.vstack(out) if out else np.zeros((0, 2))
 
 
-def mesh_tool(tool: Tool, config: MeshConfig = MeshConfig()) -> Mesh:
-    """Mesh the tool with T6 elements (see the module docstring)."""
+def _triangulate(tool: Tool, config: MeshConfig) -> dict:
+    """Return Triangle's mesh of the outline, graded towards the outline's corners."""
     vertices, segments = _segments(tool)
     pslg = {'vertices': vertices, 'segments': segments}
     holes = [shapely.Polygon(ring).representative_point().coords[0]
@@ -218,6 +218,11 @@ def mesh_tool(tool: Tool, config: MeshConfig = MeshConfig()) -> Mesh:
                 break
             result = dict(result, triangle_max_area=np.maximum(target, 1e-16)[:, None])
             result = triangle.triangulate(result, 'rp%saQ' % quality)
+    return result
+
+
+def _solid_triangles(tool: Tool, result: dict):
+    """Return ``(corner_xy, tris)``: the triangles inside the solid, counter-clockwise."""
     corner_xy = np.asarray(result['vertices'], dtype=float)
     tris = np.asarray(result['triangles'], dtype=np.int64)
     # Keep triangles inside the solid (Triangle removes concavities from the hull already;
@@ -233,25 +238,26 @@ def mesh_tool(tool: Tool, config: MeshConfig = MeshConfig()) -> Mesh:
     used = np.unique(tris)
     remap = -np.ones(len(corner_xy), dtype=np.int64)
     remap[used] = np.arange(len(used))
-    tris = remap[tris]
-    corner_xy = corner_xy[used]
+    return corner_xy[used], remap[tris]
 
-    # Mid-side nodes, one per unique edge.
+
+def _mid_side_nodes(corner_xy: np.ndarray, tris: np.ndarray):
+    """Return ``(nodes, elements (T6), boundary edges (a, b, mid))``: one mid node per edge."""
     edges = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
     key = np.sort(edges, axis=1)
     uniq, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
     n_corner = len(corner_xy)
-    mid_xy = corner_xy[uniq].mean(axis=1)
-    nodes = np.vstack([corner_xy, mid_xy])
-    n_tri = len(tris)
-    mids = n_corner + inverse.reshape(3, n_tri).T
-    elements = np.hstack([tris, mids])
-
+    nodes = np.vstack([corner_xy, corner_xy[uniq].mean(axis=1)])
+    mids = n_corner + inverse.reshape(3, len(tris)).T
     boundary = counts == 1
     b_edges = np.column_stack([uniq[boundary], n_corner + np.nonzero(boundary)[0]])
+    return nodes, np.hstack([tris, mids]), b_edges
 
-    thickness = np.zeros(n_tri)
+
+def _thickness(tool: Tool, corner_xy: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Return each triangle's thickness: the thickest region its centroid lies in."""
+    thickness = np.zeros(len(tris))
     cent = corner_xy[tris].mean(axis=1)
     for region in tool.regions:
         within = shapely.contains_xy(Polygon(region.polygon).buffer(1e-12), cent[:, 0], cent[:, 1])
@@ -259,7 +265,14 @@ def mesh_tool(tool: Tool, config: MeshConfig = MeshConfig()) -> Mesh:
     if np.any(thickness <= 0):
         raise ValueError('%s: %d elements lie in no region'
                          % (tool.source, int(np.sum(thickness <= 0))))
+    return thickness
 
+
+def mesh_tool(tool: Tool, config: MeshConfig = MeshConfig()) -> Mesh:
+    """Mesh the tool with T6 elements (see the module docstring)."""
+    corner_xy, tris = _solid_triangles(tool, _triangulate(tool, config))
+    nodes, elements, b_edges = _mid_side_nodes(corner_xy, tris)
+    thickness = _thickness(tool, corner_xy, tris)
     mount = Polygon(tool.mount).buffer(1e-9)
     clamped = shapely.contains_xy(mount, nodes[:, 0], nodes[:, 1])
     if not clamped.any():

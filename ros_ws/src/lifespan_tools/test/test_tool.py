@@ -1,6 +1,6 @@
 """The tool library: built-in tools, user files, and clear errors for bad files."""
 
-from lifespan_tools.tool import builtin_tool_ids, load_tool, ToolFileError
+from lifespan_tools.tool import builtin_tool_ids, load_materials, load_tool, ToolFileError
 from lifespan_tools.yaml_io import load_yaml
 import pytest
 import shapely
@@ -81,3 +81,15 @@ def test_unknown_tool_and_missing_file():
         load_tool('tool99')
     with pytest.raises(ToolFileError, match='no such tool file'):
         load_tool('/nonexistent/tool.yaml')
+
+
+def test_load_materials_gives_what_the_tools_get_by_name(tmp_path):
+    """The shipped materials file: each built-in tool's named material, field by field."""
+    shipped = load_materials()
+    assert load_tool('tool1').material == shipped['asa']
+    bad = tmp_path / 'materials.yaml'
+    bad.write_text('asa: {youngs_modulus_pa: -1}\n')
+    with pytest.raises(ToolFileError, match='materials.yaml'):
+        load_materials(bad)
+    with pytest.raises(ToolFileError, match='cannot read'):
+        load_materials(tmp_path / 'none.yaml')
