@@ -66,10 +66,11 @@ def executor_for(config: GraphConfig, context: Context):
     Return the one-process graph's executor: one thread unless a node's callbacks block.
 
     A sim graph's calls are lockstep (the worker waits for each reply), so one thread
-    serves them all and saves the hand-off to a pool thread per callback (5-7% of a
-    training graph's steps/s, ``bringup`` README). A node that holds its callback for a
-    whole move (:attr:`~lifespan_bringup_py.graph_config.NodeKind.blocks`) gets a pool,
-    so that parameter and other services are answered during the move.
+    serves them all and saves the hand-off to a pool thread per callback (a few percent
+    of a training graph's steps/s, measured in the ``lifespan_policy`` README). A node
+    that holds its callback for a whole move
+    (:attr:`~lifespan_bringup_py.graph_config.NodeKind.blocks`) gets a pool, so that
+    parameter and other services are answered during the move.
     """
     if any(KINDS[kind].blocks for kind in config.nodes):
         return MultiThreadedExecutor(context=context)

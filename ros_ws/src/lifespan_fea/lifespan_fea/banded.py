@@ -5,10 +5,11 @@ A history's nodal loads ``W`` (T', k) are non-zero only while a contact is near 
 node: in a history whose contact moves along the outline, each column is a window of
 time (widened by the low-pass kernel), and a block of 64 samples touches about a fifth of
 the k columns (the benchmark episode: 29 of 146). The stresses ``W @ B`` are computed
-block by block, each block with its own columns only. Left out are exact zeros, so every
-entry is the same sum of the same non-zero products (summed by the same dense product,
-in chunks); a history whose contacts stay put, or a short one, takes the dense product
-as it is.
+block by block, each block with its own columns only. Left out are exact zeros only, so
+every entry sums the same non-zero products; BLAS may add them in another order, so the
+result equals the dense product to rounding (to the bit on the benchmark episode). A
+history whose contacts stay put (most columns active in every block), or a short one,
+takes the dense product as it is.
 """
 
 import numpy as np
