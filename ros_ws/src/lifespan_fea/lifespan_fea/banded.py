@@ -21,10 +21,25 @@ BLOCK = 64
 MAX_ACTIVE_SHARE = 0.6
 
 
+def in_blocks(w: np.ndarray, block: int) -> np.ndarray:
+    """
+    Return ``w`` (T, k) as (ceil(T / block), block, k): consecutive blocks of rows.
+
+    A last, partial block is filled up with copies of the last row, so each block's
+    maximum, minimum and "any" are those of its own rows (what ``ufunc.reduceat`` over
+    the block starts gives, several times faster).
+    """
+    n, k = w.shape
+    n_blocks = -(-n // block)
+    pad = n_blocks * block - n
+    if pad:
+        w = np.concatenate([w, np.repeat(w[-1:], pad, axis=0)])
+    return w.reshape(n_blocks, block, k)
+
+
 def active_columns(w: np.ndarray, block: int = BLOCK) -> np.ndarray:
     """Return (n_blocks, k) True where a column of ``w`` has a non-zero in the block."""
-    starts = np.arange(0, w.shape[0], block)
-    return np.logical_or.reduceat(w != 0.0, starts, axis=0)
+    return in_blocks(w != 0.0, block).any(axis=1)
 
 
 def banded_product(w, b: np.ndarray, block: int = BLOCK) -> np.ndarray:

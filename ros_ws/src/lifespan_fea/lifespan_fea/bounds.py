@@ -30,11 +30,16 @@ range and total variation into a bound on its Miner damage:
 
 from typing import NamedTuple
 
+from lifespan_fea.banded import banded_product, in_blocks
 from lifespan_fea.damage import bound_from_extent
 from lifespan_fea.fea import edge_shape, Placement
 from lifespan_tools.history import LoadHistory
 import numpy as np
 import scipy.sparse as sp
+
+
+#: Segments per block of the interval bound's block product.
+SEGMENT_BLOCK = 16
 
 
 class NodeSets(NamedTuple):
@@ -295,10 +300,12 @@ def _intervals(model, wmat, rows: np.ndarray, el: np.ndarray, segment: int):
     if w.shape[1] == 0:
         return None
     g, _ = linear_quantities(model, rows, el)
-    starts = np.arange(0, w.shape[0], segment)
-    w_hi, w_lo = np.maximum.reduceat(w, starts, axis=0), np.minimum.reduceat(w, starts, axis=0)
+    blocks = in_blocks(w, segment)
+    w_hi, w_lo = blocks.max(axis=1), blocks.min(axis=1)
     g_abs = np.abs(g)
-    centre, spread = (0.5 * (w_hi + w_lo)) @ g, (0.5 * (w_hi - w_lo)) @ g_abs
+    # Segments where a row carries no load are zero: blocks of 16 segments skip them.
+    centre = banded_product(0.5 * (w_hi + w_lo), g, SEGMENT_BLOCK)
+    spread = banded_product(0.5 * (w_hi - w_lo), g_abs, SEGMENT_BLOCK)
     var = np.abs(np.diff(w, axis=0)).sum(axis=0) @ g_abs                # (E' + 3 n_in,)
     return centre, spread, var
 

@@ -1,6 +1,7 @@
 """The block-by-block product of the conditioned loads against the dense product."""
 
-from lifespan_fea.banded import active_columns, banded_product, BLOCK, MAX_ACTIVE_SHARE
+from lifespan_fea.banded import (active_columns, banded_product, BLOCK, in_blocks,
+                                 MAX_ACTIVE_SHARE)
 from lifespan_fea.bench import sliding_history
 from lifespan_fea.rul import direct_stress_history
 import numpy as np
@@ -59,3 +60,16 @@ def test_the_sliding_episode_takes_the_blocks_and_matches_the_direct_solve(tool1
     fast = tool1_model.stress_history(history)
     direct = direct_stress_history(tool1_model, history)
     assert np.max(np.abs(fast - direct)) <= 1e-9 * np.max(np.abs(direct))
+
+
+@pytest.mark.parametrize('n_t, block', [(700, 64), (640, 64), (1006, 8), (5, 8)])
+def test_blocks_reduce_as_reduceat_does(rng, n_t, block):
+    """The last, partial block counts its own rows only (reduceat over the starts)."""
+    w = _windows(rng, n_t=max(n_t, 90), k=30, width=min(80, max(n_t, 90) - 1))[:n_t]
+    starts = np.arange(0, n_t, block)
+    blocks = in_blocks(w, block)
+    assert blocks.shape == (len(starts), block, 30)
+    assert np.array_equal(blocks.max(axis=1), np.maximum.reduceat(w, starts, axis=0))
+    assert np.array_equal(blocks.min(axis=1), np.minimum.reduceat(w, starts, axis=0))
+    assert np.array_equal(active_columns(w, block),
+                          np.logical_or.reduceat(w != 0.0, starts, axis=0))
