@@ -7,3 +7,4 @@ echo "machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2/1048576}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 env/ros2-run lifespan_fea lifespan-fea bench --scaling --bending
 env/run.sh python scripts/sim_bench.py
+env/run.sh python scripts/bench_fea_episodes.py
