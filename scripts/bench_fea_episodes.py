@@ -9,7 +9,8 @@ plan and noise; Tool1, fixed seeds) and times, per kind of episode:
 
 - (c) ours: ``estimate_rul`` as fea_node runs it (the interval bounds tighten when more
   than ``tighten_above`` elements are left);
-- (c) never tightening (the same exact answer, for comparison);
+- (c) never tightening: the same exact search with ``tighten_above`` out of reach (the
+  same answer, for comparison);
 - (b) library-only: one ``splu``, a batched solve, ``rainflow`` per element
   (:func:`lifespan_fea.bench.library`), on the first ``--library`` episodes of each kind.
 
@@ -25,32 +26,31 @@ import time
 
 from lifespan_fea import search
 from lifespan_fea.bench import library
+from lifespan_fea.damage import rul_from_damage
 from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_fea.service import default_cache_dir
 from lifespan_sim.door_opening import DoorOpeningEnv
 from lifespan_sim.object_moving import ObjectMovingEnv
-from lifespan_sim.scripted import DOOR_STRATEGIES
 import numpy as np
+from sim_bench import door_push, object_moving_push
+
+
+#: Kinds of episode: the env and the policy (step k, generator) -> action.
+KINDS = {'Object-Moving pushes': (ObjectMovingEnv, object_moving_push),
+         'Object-Moving random': (ObjectMovingEnv, lambda k, rng: rng.uniform(-1, 1, 2)),
+         'Door-Opening pushes': (DoorOpeningEnv, door_push)}
 
 
 def record(kind: str, n: int, seed: int = 1) -> list:
     """Return the load histories of ``n`` episodes of one kind (those with contacts)."""
     rng = np.random.default_rng(seed)
-    plan = DOOR_STRATEGIES['press, pull and lift']
-    policies = {
-        'Object-Moving pushes': (ObjectMovingEnv,
-                                 lambda k: rng.uniform(-1, 1, 2) * 0.3 + [0.7, 0.0]),
-        'Object-Moving random': (ObjectMovingEnv, lambda k: rng.uniform(-1, 1, 2)),
-        'Door-Opening pushes': (DoorOpeningEnv, lambda k: np.clip(
-            np.asarray(plan[min(k, 5)], float) + rng.uniform(-0.1, 0.1, 3), -1, 1)),
-    }
-    cls, policy = policies[kind]
+    cls, policy = KINDS[kind]
     env, out = cls(), []
     for episode in range(n):
         env.reset(seed=episode)
         done, k = False, 0
         while not done:
-            _, _, terminated, truncated, _ = env.step(policy(k))
+            _, _, terminated, truncated, _ = env.step(policy(k, rng))
             k, done = k + 1, terminated or truncated
         history = env.load_history()
         if history.n_samples >= 2 and len(history.sample):
@@ -70,14 +70,10 @@ def per_episode_ms(fn, histories, repeat: int = 3):
 
 
 def never_tightening(model):
-    """Return ``estimate_rul`` with the interval bounds never tightened."""
+    """Return a history's RUL by the same exact search with the interval bounds never used."""
     def estimate(history):
-        first, above = search.max_element_damage.__defaults__
-        search.max_element_damage.__defaults__ = (first, 10 ** 12)
-        try:
-            return estimate_rul(model, history).rul
-        finally:
-            search.max_element_damage.__defaults__ = (first, above)
+        weakest = search.max_element_damage(model, history, tighten_above=10 ** 12)
+        return float(rul_from_damage(np.array([weakest.damage]))[0])
     return estimate
 
 
@@ -102,7 +98,7 @@ def main(argv=None) -> int:
     print('| episodes | n | samples (mean) | (c) ms | (c) never tightening ms | '
           '(b) library-only s | (b)/(c) | same RUL |')
     print('|---|---|---|---|---|---|---|---|')
-    for kind in ('Object-Moving pushes', 'Object-Moving random', 'Door-Opening pushes'):
+    for kind in KINDS:
         histories = record(kind, args.episodes)
         ours_ms, ours = per_episode_ms(lambda h: estimate_rul(model, h).rul, histories)
         never_ms, never = per_episode_ms(never_tightening(model), histories)

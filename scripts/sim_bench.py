@@ -79,15 +79,20 @@ def bench_sac(env_cls, n_updates: int = 200) -> float:
     return 1e3 * (time.perf_counter() - t0) / n_updates
 
 
+def object_moving_push(k: int, rng: np.random.Generator) -> np.ndarray:
+    """Return a push around the task-solving direction (step k of the episode)."""
+    return rng.uniform(-1, 1, 2) * 0.3 + [0.7, 0.0]
+
+
+def door_push(k: int, rng: np.random.Generator) -> np.ndarray:
+    """Return step k of the scripted 'press, pull and lift' plan with noise."""
+    plan = DOOR_STRATEGIES['press, pull and lift']
+    return np.clip(np.asarray(plan[min(k, 5)], float) + rng.uniform(-0.1, 0.1, 3), -1, 1)
+
+
 def main() -> None:
-    door_plan = DOOR_STRATEGIES['press, pull and lift']
-    tasks = {
-        'Object-Moving': (ObjectMovingEnv,
-                          lambda k, rng: rng.uniform(-1, 1, 2) * 0.3 + [0.7, 0.0]),
-        'Door-Opening': (DoorOpeningEnv,
-                         lambda k, rng: np.clip(np.asarray(door_plan[min(k, 5)], float)
-                                                + rng.uniform(-0.1, 0.1, 3), -1, 1)),
-    }
+    tasks = {'Object-Moving': (ObjectMovingEnv, object_moving_push),
+             'Door-Opening': (DoorOpeningEnv, door_push)}
     print('machine: %s, %s, torch %s' % (platform.processor() or platform.machine(),
                                          platform.python_version(), torch.__version__))
     for name, (cls, policy) in tasks.items():
