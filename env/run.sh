@@ -14,4 +14,8 @@ export CMAKE_PREFIX_PATH=$VENV AMENT_PREFIX_PATH=$VENV
 set +u
 # shellcheck disable=SC1091
 source "$ROOT/ros_ws/install/setup.bash"
+# DDS discovery on this host (the environment file ros2 run users source; it is read from
+# the source tree, so it holds before the first build too)
+# shellcheck disable=SC1091
+source "$ROOT/ros_ws/src/lifespan_tools/environment/host_discovery.sh"
 exec "$@"

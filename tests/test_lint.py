@@ -7,7 +7,7 @@ from project_paths import ROOT, SRC
 
 
 def python_paths():
-    paths = [ROOT / 'tests', ROOT / 'env', ROOT / 'scripts']
+    paths = [ROOT / 'conftest.py', ROOT / 'tests', ROOT / 'env', ROOT / 'scripts']
     paths += sorted(p for p in SRC.iterdir() if (p / 'setup.py').is_file())
     return [str(p) for p in paths if p.exists()]
 

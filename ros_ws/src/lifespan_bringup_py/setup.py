@@ -28,6 +28,7 @@ setup(
             'lifespan-demo = lifespan_bringup_py.main_job:main',
             'lifespan-reproduce = lifespan_bringup_py.reproduce:main',
             'lifespan-trial = lifespan_bringup_py.trial_runner:main',
+            'lifespan-keystore = lifespan_bringup_py.keystore:main',
         ],
     },
 )

@@ -9,6 +9,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'README.md']),
+        ('share/' + package_name + '/environment', ['environment/host_discovery.sh']),
     ],
     # The built-in tool files and the materials file are installed once, here, and read
     # from this one place (lifespan_tools.tool.TOOLS_DIR) by every package.

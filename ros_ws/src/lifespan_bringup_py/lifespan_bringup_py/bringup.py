@@ -9,6 +9,11 @@ declarations before anything starts; then the servers start, the worker once the
 services are up, and the command exits with the worker (0), on SIGINT/SIGTERM (0, all
 nodes stopped within 5 s), when a node dies (1, naming it) or on a bad config (2).
 
+Every graph keeps DDS discovery on the host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``)
+unless its config names a wider ``discovery_range``, and runs on a DDS domain of its own:
+``--domain-id`` (or the config's ``domain_id``), else the first id that no other of the
+project's graphs on this host holds. The parameter check runs on that domain too.
+
 Shipped configs (``share/lifespan_bringup_py/config``, ``--list`` prints them):
 ``train_object_moving``, ``train_door_opening``, ``evaluate`` (a checkpoint's executions
 in the sim with their RULs), ``deploy_policy`` (a checkpoint on the UR5e through
@@ -62,6 +67,8 @@ def main(argv=None) -> int:
     parser.add_argument('config', nargs='?', help='a graph YAML file or a shipped name')
     parser.add_argument('--mode', choices=MODES, help="replaces the config's mode")
     parser.add_argument('--namespace', help="replaces the config's namespace")
+    parser.add_argument('--domain-id', metavar='ID|auto',
+                        help="replaces the config's DDS domain id (auto: a free one)")
     parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                         help='set a parameter (VALUE read as YAML); repeatable')
     parser.add_argument('--check', action='store_true',
@@ -75,30 +82,40 @@ def main(argv=None) -> int:
     if not args.config:
         parser.error('give a config (a YAML file or one of --list)')
     from lifespan_bringup_py import orchestrator
+    from lifespan_tools import discovery
     try:
-        config = graph_config.load(resolve(args.config), args.set, args.mode, args.namespace)
-        parameters = orchestrator.check_parameters(config)
-        if config.mode == 'processes':
-            for kind in config.nodes:
-                orchestrator.executable(kind)       # installed, or a clear error now
-    except ConfigError as exc:
+        config = graph_config.load(resolve(args.config), args.set, args.mode, args.namespace,
+                                   args.domain_id)
+        lease = discovery.DomainLease.claim(config.domain_id)
+    except (ConfigError, discovery.DiscoveryError) as exc:
         print('lifespan-bringup: %s' % exc, file=sys.stderr)
         return orchestrator.EXIT_CONFIG
-    if args.check:
-        print('graph %s (%s, namespace %r): servers %s, worker %s' % (
-            config.name, config.mode, config.namespace or '/', ', '.join(config.servers),
-            config.worker or 'none'))
-        for kind, params in parameters.items():
-            print('  %s: %s' % (kind, ', '.join('%s=%r' % kv for kv in params.items())
-                                or 'defaults'))
-        return 0
-    if config.mode == 'one_process' and config.worker:
-        import torch
-        torch.set_num_threads(1)        # one core per graph, as the nodes run alone
-    graph = orchestrator.Graph(config, parameters)
-    signal.signal(signal.SIGINT, graph.request_stop)
-    signal.signal(signal.SIGTERM, graph.request_stop)
-    return graph.run()
+    with lease, discovery.scoped_environ(orchestrator.graph_environment(config,
+                                                                        lease.domain_id)):
+        try:
+            parameters = orchestrator.check_parameters(config)
+            if config.mode == 'processes':
+                for kind in config.nodes:
+                    orchestrator.executable(kind)   # installed, or a clear error now
+        except ConfigError as exc:
+            print('lifespan-bringup: %s' % exc, file=sys.stderr)
+            return orchestrator.EXIT_CONFIG
+        if args.check:
+            print('graph %s (%s, namespace %r, domain %d, discovery %s): servers %s, worker '
+                  '%s' % (config.name, config.mode, config.namespace or '/', lease.domain_id,
+                          config.discovery_range, ', '.join(config.servers),
+                          config.worker or 'none'))
+            for kind, params in parameters.items():
+                print('  %s: %s' % (kind, ', '.join('%s=%r' % kv for kv in params.items())
+                                    or 'defaults'))
+            return 0
+        if config.mode == 'one_process' and config.worker:
+            import torch
+            torch.set_num_threads(1)        # one core per graph, as the nodes run alone
+        graph = orchestrator.Graph(config, parameters, lease=lease)
+        signal.signal(signal.SIGINT, graph.request_stop)
+        signal.signal(signal.SIGTERM, graph.request_stop)
+        return graph.run()
 
 
 if __name__ == '__main__':

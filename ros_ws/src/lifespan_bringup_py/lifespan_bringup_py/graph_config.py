@@ -9,6 +9,8 @@ A config is a YAML mapping (see ``config/*.yaml``)::
     task: object_moving             # given to every node that has a `task` parameter
     tool: tool1                     # likewise `tool` (fea_node: its default tool)
     ready_timeout_s: 120            # how long to wait for the servers' services
+    discovery_range: LOCALHOST      # where DDS discovery reaches (LOCALHOST unless named)
+    domain_id: auto                 # auto: a domain no other of the project's graphs holds
     nodes:                          # node kind -> its parameters
       sim_node: {physics_hz: 240.0}
       fea_node: {}
@@ -23,6 +25,7 @@ import dataclasses
 import pathlib
 from typing import Dict, Optional, Tuple
 
+from lifespan_tools import discovery
 import yaml
 
 MODES = ('one_process', 'processes')
@@ -71,7 +74,8 @@ KINDS: Dict[str, NodeKind] = {k.executable: k for k in (
 FILE_PARAMETERS = ('checkpoint', 'envelope_file', 'calibration_file', 'materials_file')
 #: parameters given to every node that declares them, from the config's top level
 SHARED = ('task', 'tool')
-_TOP = {'graph', 'mode', 'namespace', 'task', 'tool', 'ready_timeout_s', 'nodes'}
+_TOP = {'graph', 'mode', 'namespace', 'task', 'tool', 'ready_timeout_s', 'nodes',
+        'discovery_range', 'static_peers', 'domain_id'}
 
 
 class ConfigError(ValueError):
@@ -91,6 +95,11 @@ class GraphConfig:
     :param namespace: the nodes' namespace ('' = the root).
     :param ready_timeout_s: how long to wait for the servers' services (s).
     :param source: the file it came from, for messages.
+    :param discovery_range: where DDS discovery reaches
+        (:data:`lifespan_tools.discovery.RANGES`); the host unless a config names more.
+    :param static_peers: hosts discovered beyond the range (none by default).
+    :param domain_id: the graph's DDS domain, or None: one no other of the project's
+        graphs on the host holds (:class:`lifespan_tools.discovery.DomainLease`).
     """
 
     name: str
@@ -100,9 +109,23 @@ class GraphConfig:
     namespace: str = ''
     ready_timeout_s: float = 120.0
     source: str = '<config>'
+    discovery_range: str = discovery.DEFAULT_RANGE
+    static_peers: Tuple[str, ...] = ()
+    domain_id: Optional[int] = None
 
     def __post_init__(self):
         where = self.source
+        try:
+            object.__setattr__(self, 'discovery_range',
+                               discovery.check_range(self.discovery_range))
+            if self.domain_id is not None:
+                discovery.check_domain_id(self.domain_id)
+        except discovery.DiscoveryError as exc:
+            raise ConfigError('%s: %s' % (where, exc)) from exc
+        if isinstance(self.static_peers, str) or not all(
+                isinstance(p, str) and p.strip() for p in self.static_peers):
+            raise ConfigError('%s: static_peers must be a list of host names or addresses, '
+                              'got %r' % (where, self.static_peers))
         if not self.name or not isinstance(self.name, str):
             raise ConfigError('%s: graph must be a non-empty name' % where)
         if self.mode not in MODES:
@@ -203,13 +226,15 @@ def parse_override(text: str) -> Tuple[str, str, object]:
 
 
 def load(path, overrides=(), mode: Optional[str] = None,
-         namespace: Optional[str] = None) -> GraphConfig:
+         namespace: Optional[str] = None, domain_id=None) -> GraphConfig:
     """
     Read and check a graph config file.
 
     :param overrides: ``NODE.PARAM=VALUE`` strings applied after the file (``--set``).
     :param mode: replaces the file's mode if given (``--mode``).
     :param namespace: replaces the file's namespace if given (``--namespace``).
+    :param domain_id: replaces the file's domain id if given (``--domain-id``: an id or
+        ``auto``).
     """
     path = pathlib.Path(path)
     if not path.is_file():
@@ -218,11 +243,23 @@ def load(path, overrides=(), mode: Optional[str] = None,
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise ConfigError('%s: not YAML: %s' % (path, exc)) from exc
-    return from_mapping(data, str(path), overrides, mode, namespace)
+    return from_mapping(data, str(path), overrides, mode, namespace, domain_id)
+
+
+def _domain(value, source):
+    """Return a config's ``domain_id`` (``auto``, absent or None: None)."""
+    if value is None or (isinstance(value, str) and value.strip().lower() == 'auto'):
+        return None
+    if isinstance(value, str) and value.strip().isdigit():
+        value = int(value)
+    try:
+        return discovery.check_domain_id(value)
+    except discovery.DiscoveryError as exc:
+        raise ConfigError('%s: %s' % (source, exc)) from exc
 
 
 def from_mapping(data, source: str = '<config>', overrides=(), mode: Optional[str] = None,
-                 namespace: Optional[str] = None) -> GraphConfig:
+                 namespace: Optional[str] = None, domain_id=None) -> GraphConfig:
     """Check a config given as a mapping (see :func:`load`)."""
     if not isinstance(data, dict):
         raise ConfigError('%s: a graph config is a mapping, got %r' % (source,
@@ -247,4 +284,9 @@ def from_mapping(data, source: str = '<config>', overrides=(), mode: Optional[st
         shared={key: data[key] for key in SHARED if key in data},
         mode=mode if mode is not None else data.get('mode', 'one_process'),
         namespace=namespace if namespace is not None else data.get('namespace', ''),
-        ready_timeout_s=data.get('ready_timeout_s', 120.0), source=source)
+        ready_timeout_s=data.get('ready_timeout_s', 120.0), source=source,
+        discovery_range=data.get('discovery_range') or discovery.DEFAULT_RANGE,
+        static_peers=tuple(data.get('static_peers') or ()) if isinstance(
+            data.get('static_peers') or (), (list, tuple)) else data['static_peers'],
+        domain_id=_domain(domain_id if domain_id is not None else data.get('domain_id'),
+                          source))

@@ -19,6 +19,12 @@ worker serves until it is stopped). SIGINT and SIGTERM stop it: the worker is to
 which anything left is killed and named. A node that dies, exits early or fails is named
 with its exit code, the rest are stopped, and :meth:`Graph.run` returns non-zero.
 
+Every graph runs on the host: its contexts and processes start with the config's
+discovery range (``LOCALHOST`` unless the config names a wider one), no static peers
+unless named, and a DDS domain of its own, claimed on the host for the graph's life
+(:class:`~lifespan_tools.discovery.DomainLease`), so two graphs started at once never
+see each other's services (:attr:`Graph.environment`).
+
 Before anything starts, the parameters are checked against the nodes' own declarations:
 each kind is built once with its defaults in a private context, and every configured name,
 type and range is compared with what it declared (:func:`check_parameters`).
@@ -36,7 +42,9 @@ import threading
 import time
 from typing import Callable, Dict, List
 
+from lifespan_bringup_py import keystore
 from lifespan_bringup_py.graph_config import ConfigError, GraphConfig, KINDS
+from lifespan_tools import discovery
 import rclpy
 from rclpy.context import Context
 from rclpy.exceptions import InvalidHandle
@@ -173,23 +181,22 @@ def check_parameters(config: GraphConfig, schemas=None) -> Dict[str, dict]:
 
 
 def _ready(node: Node, services, timeout_s: float, alive: Callable[[], None]) -> None:
-    """Wait until every service has a server; ``alive()`` raises NodeDied meanwhile."""
-    from lifespan_interfaces.srv import EstimateRul, ResetEpisode, StepEpisode
-    types = {'reset': ResetEpisode, 'step': StepEpisode, 'estimate_rul': EstimateRul}
-    clients = [node.create_client(types[s.rsplit('/', 1)[-1]], s) for s in services]
+    """
+    Wait until every service is in the ROS graph; ``alive()`` raises NodeDied meanwhile.
+
+    The check only discovers (no client is made), so under DDS security the
+    orchestrator's enclave needs no right to call the graph's services.
+    """
     deadline = time.monotonic() + timeout_s
-    try:
-        while True:
-            alive()
-            missing = [c.srv_name for c in clients if not c.service_is_ready()]
-            if not missing:
-                return
-            if time.monotonic() >= deadline:
-                raise NodeDied('no service %s after %g s' % (', '.join(missing), timeout_s))
-            time.sleep(0.05)
-    finally:
-        for c in clients:
-            node.destroy_client(c)
+    while True:
+        alive()
+        offered = {name for name, _ in node.get_service_names_and_types()}
+        missing = [s for s in services if s not in offered]
+        if not missing:
+            return
+        if time.monotonic() >= deadline:
+            raise NodeDied('no service %s after %g s' % (', '.join(missing), timeout_s))
+        time.sleep(0.05)
 
 
 class Graph:
@@ -199,11 +206,16 @@ class Graph:
     :param config: the checked config.
     :param parameters: :func:`check_parameters` of it.
     :param log: where the orchestrator's own lines go.
+    :param lease: the graph's domain, claimed by the caller (None: :meth:`run` claims the
+        config's ``domain_id``, or a free one, and gives it back at the end).
     """
 
-    def __init__(self, config: GraphConfig, parameters: Dict[str, dict], log=None):
+    def __init__(self, config: GraphConfig, parameters: Dict[str, dict], log=None,
+                 lease: 'discovery.DomainLease' = None):
         self.config = config
         self.parameters = parameters
+        self.lease = lease
+        self.environment: Dict[str, str] = {}
         self.log = log or (lambda line: print('[lifespan-bringup] %s' % line,
                                               file=sys.stderr, flush=True))
         self.stop_requested = threading.Event()
@@ -215,9 +227,32 @@ class Graph:
 
     def run(self) -> int:
         """Start, supervise until done or stopped, stop; return the exit code."""
-        parts = self._one_process() if self.config.mode == 'one_process' \
-            else self._processes()
-        return self._supervise(*parts)
+        own = self.lease is None
+        try:
+            lease = self.lease or discovery.DomainLease.claim(self.config.domain_id)
+        except discovery.DiscoveryError as exc:
+            self.log('%s: %s' % (self.config.name, exc))
+            return EXIT_CONFIG
+        self.environment = graph_environment(self.config, lease.domain_id)
+        secured = discovery.security_enabled(os.environ)
+        if secured and self.config.mode == 'one_process':
+            self.log('%s: DDS security is enabled (ROS_SECURITY_ENABLE=true): a secured graph '
+                     'runs with --mode processes, one enclave per node' % self.config.name)
+            if own:
+                lease.release()
+            return EXIT_CONFIG
+        self.log('%s: DDS domain %d, discovery %s%s' % (
+            self.config.name, lease.domain_id, self.config.discovery_range,
+            ', static peers %s' % ', '.join(self.config.static_peers)
+            if self.config.static_peers else ''))
+        try:
+            with discovery.scoped_environ(self.environment):
+                parts = self._one_process() if self.config.mode == 'one_process' \
+                    else self._processes()
+                return self._supervise(*parts)
+        finally:
+            if own:
+                lease.release()
 
     def _supervise(self, start, alive, finished, stop) -> int:
         """
@@ -263,7 +298,8 @@ class Graph:
     def _one_process(self):
         config = self.config
         context = Context()
-        rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO,
+                   domain_id=int(self.environment[discovery.DOMAIN_VAR]))
         executor = executor_for(config, context)
         self.nodes = nodes = {}
         spin_error: List[BaseException] = []
@@ -359,7 +395,9 @@ class Graph:
         self.procs = procs = {}
         folder = tempfile.TemporaryDirectory(prefix='lifespan-bringup-')
         context = Context()
-        rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(context=context, args=_enclave_args(keystore.BRINGUP),
+                   signal_handler_options=SignalHandlerOptions.NO,
+                   domain_id=int(self.environment[discovery.DOMAIN_VAR]))
         helper = Node('lifespan_bringup', context=context, namespace=config.namespace or None)
 
         def alive():
@@ -414,12 +452,27 @@ class Graph:
         params_file = folder / ('%s.yaml' % kind)
         params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': dict(
             self.parameters[kind])}}))
-        cmd = [executable(kind), '--ros-args', '--params-file', str(params_file)]
+        cmd = [executable(kind)] + (_enclave_args(kind) or ['--ros-args']) + [
+            '--params-file', str(params_file)]
         if self.config.namespace:
             cmd += ['-r', '__ns:=/%s' % self.config.namespace.strip('/')]
         # Its own session: a terminal's Ctrl-C reaches the orchestrator only, which then
         # stops the nodes in order; the parent-death signal stops them if it is killed.
-        return subprocess.Popen(cmd, start_new_session=True, preexec_fn=_die_with_parent)
+        return subprocess.Popen(cmd, start_new_session=True, preexec_fn=_die_with_parent,
+                                env=dict(os.environ, **self.environment))
+
+
+def _enclave_args(kind: str) -> List[str]:
+    """Return ``--ros-args --enclave /lifespan/<kind>`` under DDS security, else []."""
+    if not discovery.security_enabled(os.environ):
+        return []
+    return ['--ros-args', '--enclave', keystore.enclave_of(kind)]
+
+
+def graph_environment(config: GraphConfig, domain_id: int) -> Dict[str, str]:
+    """Return the variables every context and process of ``config``'s graph starts with."""
+    return discovery.graph_environment(config.discovery_range, config.static_peers,
+                                       domain_id)
 
 
 class _Stopped(Exception):

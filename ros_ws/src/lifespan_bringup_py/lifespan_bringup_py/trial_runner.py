@@ -130,7 +130,9 @@ def main(argv=None) -> int:
     parser.add_argument('--max-executions', type=int, default=10_000)
     parser.add_argument('--timeout-s', type=float, default=60.0)
     parser.add_argument('--report', nargs='+', metavar='LOG', help='print the table, exit')
-    args = parser.parse_args(argv)
+    from rclpy.utilities import remove_ros_args     # --ros-args --enclave ... go to rclpy
+    ros_argv = sys.argv if argv is None else ['lifespan-trial'] + list(argv)
+    args = parser.parse_args(remove_ros_args(ros_argv)[1:])
     if args.report:
         print(report([summary(TrialLog(p)) for p in args.report]))
         return 0
@@ -152,7 +154,7 @@ def main(argv=None) -> int:
         print('lifespan-trial: %s' % exc, file=sys.stderr)
         return 2
     config = state.get('config') or {}
-    rclpy.init()
+    rclpy.init(args=ros_argv)
     node = Node('trial_runner')
     spinner = spin_in_thread(node)
     try:

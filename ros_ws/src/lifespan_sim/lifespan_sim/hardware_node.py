@@ -24,20 +24,28 @@ answers ``success=false`` with ``robot_fault=true``. The operator clears the cau
 pendant and calls ``~/clear_fault`` (std_srvs/Trigger): the node re-uploads the control
 script, re-arms the watchdog and checks the arm, and the next reset works; no restart.
 
+The node refuses to start when DDS discovery reaches beyond the host
+(``ROS_AUTOMATIC_DISCOVERY_RANGE`` unset or ``SUBNET``, or a static peer off the host)
+unless DDS security is enforced (``ROS_SECURITY_ENABLE=true``,
+``ROS_SECURITY_STRATEGY=Enforce``, ``ROS_SECURITY_KEYSTORE``) or ``network_waiver`` gives
+the operator's reason, which is logged: its ``step`` moves the arm
+(:func:`lifespan_tools.discovery.network_exposure`).
+
 On shutdown (SIGINT/SIGTERM) the arm is stopped in ``finally`` (``servoStop``,
 ``stopScript``, directly through ur_rtde).
 """
 
-import pathlib
+import os
 import sys
 
 from geometry_msgs.msg import Point, PoseStamped, WrenchStamped
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.hardware.arm import RobotFault, UrArm
-from lifespan_sim.hardware.envelope import SafetyEnvelope
+from lifespan_sim.hardware.envelope import SafetyEnvelope, shipped_envelope
 from lifespan_sim.hardware.tasks import HARDWARE_TASKS
 from lifespan_sim.sim_node import fill_step_response
 from lifespan_sim.ur5e import JOINTS
+from lifespan_tools import discovery
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.shutdown import exit_deadline, serve
 from rcl_interfaces.msg import ParameterDescriptor
@@ -73,15 +81,6 @@ STATE_TOPICS = {'object_moving': (PoseStamped, '~/object_pose', object_pose),
                 'door_opening': (JointState, '~/door_state', door_state)}
 
 
-def shipped_envelope() -> pathlib.Path:
-    """Return ``config/safety_envelope.yaml``: the installed one, else the source tree's."""
-    here = pathlib.Path(__file__).resolve()
-    # <prefix>/lib/pythonX.Y/site-packages/lifespan_sim/hardware_node.py
-    installed = here.parents[4] / 'share' / 'lifespan_sim' / 'config' / 'safety_envelope.yaml'
-    return installed if installed.exists() else here.parents[1] / 'config' / \
-        'safety_envelope.yaml'
-
-
 class HardwareNode(Node):
     """ROS adapter of the hardware task (see the module docstring)."""
 
@@ -95,8 +94,16 @@ class HardwareNode(Node):
                 ('fake_robot', False, 'dry run: ur_rtde fake and a synthetic camera'),
                 ('envelope_file', '', "safety envelope YAML ('' = the shipped one)"),
                 ('calibration_file', '', 'table homography JSON (object_moving) or door '
-                 'marker calibration JSON (door_opening)')):
+                 'marker calibration JSON (door_opening)'),
+                ('network_waiver', '', "the operator's reason to serve the arm to the "
+                 "network without DDS security ('' = refuse)")):
             self.declare_parameter(name, default, ParameterDescriptor(description=text, **ro))
+        allowed, exposure = discovery.network_exposure(
+            os.environ, self.get_parameter('network_waiver').value)
+        if not allowed:
+            raise ValueError(exposure)
+        (self.get_logger().warning if exposure.startswith('WAIVER') else
+         self.get_logger().info)(exposure)
         p = {n: self.get_parameter(n).value for n in (
             'task', 'tool', 'robot_ip', 'fake_robot', 'envelope_file', 'calibration_file')}
         if p['task'] not in TASKS:
@@ -196,8 +203,21 @@ class HardwareNode(Node):
         return super().destroy_node()
 
 
+def waiver_given(argv) -> bool:
+    """Return whether the command line sets a non-empty ``network_waiver``."""
+    return any(a.startswith('network_waiver:=') and a.split(':=', 1)[1].strip(' \'"')
+               for a in argv) or any(a.startswith('--params-file') or a == '--params-file'
+                                     for a in argv)
+
+
 def main(args=None) -> int:
     """Serve until shut down; the arm is stopped in ``finally``. Bad parameters: exit 2."""
+    # Refused before the context starts: a context on a network-wide range would already
+    # announce itself there (a waiver in a parameters file is read by the node itself).
+    allowed, exposure = discovery.network_exposure(os.environ)
+    if not allowed and not waiver_given(sys.argv if args is None else args):
+        print('hardware_node: %s' % exposure, file=sys.stderr)
+        return 2
     rclpy.init(args=args)
     holder = {}
 

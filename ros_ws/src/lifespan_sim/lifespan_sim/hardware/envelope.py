@@ -23,6 +23,15 @@ import numpy as np
 import yaml
 
 
+def shipped_envelope() -> pathlib.Path:
+    """Return ``config/safety_envelope.yaml``: the installed one, else the source tree's."""
+    here = pathlib.Path(__file__).resolve()
+    # <prefix>/lib/pythonX.Y/site-packages/lifespan_sim/hardware/envelope.py
+    installed = here.parents[5] / 'share' / 'lifespan_sim' / 'config' / 'safety_envelope.yaml'
+    return installed if installed.exists() else here.parents[2] / 'config' / \
+        'safety_envelope.yaml'
+
+
 class EnvelopeError(ValueError):
     """A command or reading outside the safety envelope (the reason is the message)."""
 
