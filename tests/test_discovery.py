@@ -196,8 +196,7 @@ def _train_yaml(path, out, seed):
 
 def _episodes(out):
     with open(out / 'episodes.csv') as fh:
-        rows = list(csv.DictReader(fh))
-    return [{k: v for k, v in r.items() if 'time' not in k or k == 'timesteps'} for r in rows]
+        return list(csv.DictReader(fh))
 
 
 def test_two_training_graphs_started_at_once_train_without_crossing(tmp_path):
@@ -364,7 +363,7 @@ def test_the_keystore_is_signed_by_its_ca(store):
     text = _openssl('x509', '-in', str(ca), '-noout', '-text', check=True).stdout
     assert 'CA:TRUE' in text and 'prime256v1' in text
     governance = store / 'enclaves' / 'governance.xml'
-    ET.fromstring(governance.read_text()).find('domain_access_rules')
+    assert ET.fromstring(governance.read_text()).find('domain_access_rules') is not None
     _check_order(ET.fromstring(governance.read_text()))
     assert ET.fromstring(governance.read_text()).find('.//domains/id').text == '42'
     for enclave in keystore.GRAPH:

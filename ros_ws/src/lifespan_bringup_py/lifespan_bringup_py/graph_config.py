@@ -279,6 +279,7 @@ def from_mapping(data, source: str = '<config>', overrides=(), mode: Optional[st
             raise ConfigError('--set %s: the graph has no node %r (its nodes: %s)' % (
                 text, kind, ', '.join(nodes)))
         nodes[kind][param] = value
+    peers = data.get('static_peers') or ()
     return GraphConfig(
         name=data.get('graph', ''), nodes=nodes,
         shared={key: data[key] for key in SHARED if key in data},
@@ -286,7 +287,6 @@ def from_mapping(data, source: str = '<config>', overrides=(), mode: Optional[st
         namespace=namespace if namespace is not None else data.get('namespace', ''),
         ready_timeout_s=data.get('ready_timeout_s', 120.0), source=source,
         discovery_range=data.get('discovery_range') or discovery.DEFAULT_RANGE,
-        static_peers=tuple(data.get('static_peers') or ()) if isinstance(
-            data.get('static_peers') or (), (list, tuple)) else data['static_peers'],
+        static_peers=tuple(peers) if isinstance(peers, (list, tuple)) else peers,
         domain_id=_domain(domain_id if domain_id is not None else data.get('domain_id'),
                           source))

@@ -48,8 +48,6 @@ from xml.sax.saxutils import escape
 ROOT = '/lifespan'
 #: the orchestrator's own participant (readiness: discovery only)
 BRINGUP = 'lifespan_bringup'
-SERVERS = ('hardware_node', 'fea_node')
-CLIENTS = ('learner_node', 'policy_node', 'trial_runner')
 #: ROS 2's parameter services, served by every node under its own name
 PARAMETER_SERVICES = ('describe_parameters', 'get_parameter_types', 'get_parameters',
                       'get_type_description', 'list_parameters', 'set_parameters',

@@ -227,6 +227,10 @@ class Graph:
 
     def run(self) -> int:
         """Start, supervise until done or stopped, stop; return the exit code."""
+        if discovery.security_enabled(os.environ) and self.config.mode == 'one_process':
+            self.log('%s: DDS security is enabled (ROS_SECURITY_ENABLE=true): a secured graph '
+                     'runs with --mode processes, one enclave per node' % self.config.name)
+            return EXIT_CONFIG
         own = self.lease is None
         try:
             lease = self.lease or discovery.DomainLease.claim(self.config.domain_id)
@@ -234,13 +238,6 @@ class Graph:
             self.log('%s: %s' % (self.config.name, exc))
             return EXIT_CONFIG
         self.environment = graph_environment(self.config, lease.domain_id)
-        secured = discovery.security_enabled(os.environ)
-        if secured and self.config.mode == 'one_process':
-            self.log('%s: DDS security is enabled (ROS_SECURITY_ENABLE=true): a secured graph '
-                     'runs with --mode processes, one enclave per node' % self.config.name)
-            if own:
-                lease.release()
-            return EXIT_CONFIG
         self.log('%s: DDS domain %d, discovery %s%s' % (
             self.config.name, lease.domain_id, self.config.discovery_range,
             ', static peers %s' % ', '.join(self.config.static_peers)
