@@ -14,7 +14,7 @@ Every Object-Moving task reward is -(d_x + d_y + alpha_dis d_ee) <= 0, so for th
   at B (0 for the baseline: the bound of its true values); it prints how many bootstrap
   values the bound clamped. Until the critic goes above B the clamp changes nothing.
 
-Run (the figures in the policy README, 2026-12-20)::
+Run (the figures in docs/results/policy_sessions, 2026-12-20)::
 
     env/run.sh python scripts/critic_bound.py inspect \
         out/grid_e2500/object_moving_tool3_baseline_s2

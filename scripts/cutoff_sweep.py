@@ -1,5 +1,5 @@
 """
-Cutoff sweep of the load conditioning (the table in the lifespan_fea README).
+Cutoff sweep of the load conditioning (the table in docs/results/fea_studies).
 
 For each scripted strategy of a tool (seed 0), the median log10 D of one episode at
 240 Hz physics and its change at 960 Hz, for low-pass cutoffs from 0.5 to 10 Hz.

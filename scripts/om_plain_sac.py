@@ -3,7 +3,7 @@ Plain SB3 SAC on Object-Moving: the baseline's late collapse, outside the pipeli
 
 The grid's baseline (task reward only) collapses late on Tool3 (seeds 1 and 2: training
 success 0.9 and more, then towards 0; evaluation 0.02 and 0.00) and its critic
-overestimates (README, "Why the baseline collapses"). This trains SB3's SAC
+overestimates (docs/results/policy_sessions, "Why the baseline collapses"). This trains SB3's SAC
 (``MlpPolicy``, SB3's own replay buffer, none of the project's buffer, wrappers or
 runner) on ``gymnasium.make('lifespan/ObjectMoving-v0', tool=...)`` with the grid's SAC
 settings (B = 32, gamma 0.99, learning_starts 200, a 100k buffer, SB3's automatic

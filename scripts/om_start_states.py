@@ -10,7 +10,7 @@ and the object more than ``--goal-y`` m to the -y side of the goal (``obs[1] > e
 obs[3] < -goal_y``), the starts from which the object must be pushed 3-5 cm sideways from
 the wrong side of it. Markdown on standard output.
 
-Run (the figures in the policy README, 2026-12-24)::
+Run (the figures in docs/results/policy_sessions, 2026-12-24)::
 
     env/run.sh python scripts/om_start_states.py --tool tool3 \
         'docs/results/grid_*/eval/object_moving_tool3_*.json'

@@ -1,5 +1,5 @@
 """
-The first-results grid of the lifespan_policy README, on ``lifespan-reproduce``'s runner.
+The first-results grid of docs/results/policy_sessions, on ``lifespan-reproduce``'s runner.
 
 Object-Moving Tool1 and Tool2, ``ours`` and ``baseline``, 15,000 steps (about 900
 episodes), seeds 0-2; Door-Opening Tool1 at E = 2,500; log ARN (``--arn-mode log``, the

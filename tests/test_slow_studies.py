@@ -1,10 +1,11 @@
 """
 The long studies behind the docs' claims (``make test-slow``; kept out of ``make test``).
 
-- The physics-rate study (sim README, "The physics rate moves the RUL"): the ranking of
-  Tool1's strategies holds at every rate and window, while the raw RUL falls by orders
-  of magnitude from 240 to 960 Hz.
-- Memory over many resets stays flat (sim README: +0.1-0.2 MB over 10,000 resets).
+- The physics-rate study (docs/results/sim_studies, "The physics rate moves the
+  RUL"): the ranking of Tool1's strategies holds at every rate and window, while the raw
+  RUL falls by orders of magnitude from 240 to 960 Hz.
+- Memory over many resets stays flat (docs/results/sim_studies: +0.1-0.2 MB over 10,000
+  resets).
 """
 
 from lifespan_bringup_py.rate_study import study, WINDOWS

@@ -220,7 +220,7 @@ def report(out: pathlib.Path, timesteps: int, seed: int, trials: int, elapsed_s:
                '![heat-map](heatmap_object_moving_tool1_%s.png)' % method, '']
     md += ['## Tables', '', (folder / 'report.md').read_text(), '',
            'One seed and a short budget: the figures of three seeds and more tools are in the '
-           'lifespan_policy README (`lifespan-reproduce` runs the grid).']
+           'studies of docs/results (`lifespan-reproduce` runs the grid).']
     path = folder / 'summary.md'
     path.write_text('\n'.join(md) + '\n')
     return path, table

@@ -4,7 +4,7 @@ How the tool's RUL depends on the physics rate, raw and with window-averaged loa
 Tool1's scripted strategies of both tasks run at several physics rates (same control
 period, seed 0); the one-episode RUL is computed from the raw substep loads and from
 loads averaged over windows (``ToolTaskEnv.load_history(window_s)``). A RUL that moves
-with the physics rate measures the contact solver, not the episode (sim README, "The
+with the physics rate measures the contact solver, not the episode (docs/results/sim_studies, "The
 physics rate moves the RUL"). ``scripts/sim_rate_study.py`` prints the table.
 """
 

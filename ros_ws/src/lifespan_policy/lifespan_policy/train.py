@@ -140,7 +140,8 @@ class TrainConfig:
         - Door-Opening: bootstrapping at the time limit values holding the door short of
           the target at r / (1 - gamma), about 100 steps of reward, against at most 6 for
           opening it: SAC learnt to open it (92% of the episodes by 1,500 steps) and then
-          un-learnt it, ending at 0.30-0.37 rad (README, "Why SAC did not open the door").
+          un-learnt it, ending at 0.30-0.37 rad (docs/results/policy_sessions, "Why SAC
+          did not open the door").
         - Object-Moving (every task reward negative): a failed episode's states end only
           at the time limit, so with a bootstrap nothing anchors their value; the critic
           overestimated them (above 0, growing along the episode) and the policy stopped
@@ -193,7 +194,8 @@ def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None
 #: Door-Opening: a fixed entropy coefficient. With SB3's automatic one (starting at 1.0,
 #: target entropy -3) and a 6-step episode of rewards of order 1, SAC reached 53% success
 #: and fell back to 0% (Tool1, seed 0); with 0.05 it ended at 100% of 30 deterministic
-#: trials on Tool1, seeds 0 and 1 (README, "Why SAC did not open the door").
+#: trials on Tool1, seeds 0 and 1 (docs/results/policy_sessions, "Why SAC did not open
+#: the door").
 TASK_SAC_OPTIONS = {name: dict(rules.sac_options) for name, rules in TASK_RULES.items()}
 
 
