@@ -164,7 +164,11 @@ def headline(table: dict) -> list:
                              ('rul_median', 'RUL, median', '%.3g'),
                              ('rul_mean', 'RUL, mean', '%.3g'),
                              ('task_measure_mean', 'final object-goal distance (m)', '%.3f'),
-                             ('broke_in_one_execution', 'trials that broke the tool', '%.0f')):
+                             ('broke_in_one_execution', 'trials that broke the tool', '%.0f'),
+                             ('peak_force_median_n', 'peak flange force, median (N)', '%.0f'),
+                             ('over_force_limit_share',
+                              "share of trials over the robot's force limit", '%.2f'),
+                             ('envelope_stops', 'trials the safety envelope stopped', '%.0f')):
         a, b = fig('ours', key), fig('baseline', key)
         lines.append('| %s | %s | %s |' % (text, style % a if a is not None else '–',
                                            style % b if b is not None else '–'))

@@ -118,7 +118,7 @@ class RosTransport:
     def step(self, action) -> StepResult:
         request = StepEpisode.Request(action=[float(a) for a in action], flat_loads=True)
         reply = self._call(self.step_client, request, 0)
-        if not reply.success:
+        if not reply.success and not reply.envelope_stop:
             raise TransportError('step refused: %s' % reply.message, reply.robot_fault)
         f, t = reply.ee_wrench.force, reply.ee_wrench.torque
         try:            # a step may record no loads (hardware_node has no contact sensing)
@@ -129,7 +129,8 @@ class RosTransport:
                           bool(reply.terminated), bool(reply.truncated),
                           bool(reply.task_success), loads,
                           np.array([f.x, f.y, f.z, t.x, t.y, t.z], dtype=float),
-                          float(reply.peak_force_n))
+                          float(reply.peak_force_n), str(reply.envelope_stop),
+                          bool(reply.robot_fault))
 
     def estimate_rul(self, history) -> float:
         """Return the RUL; ValueError (refused, or no reply after the retries)."""

@@ -4,9 +4,12 @@ Evaluation by the paper's protocol: N trials, randomized starts, deterministic p
 The trials' initial object positions and environment parameters are randomized.
 :func:`run_episodes` runs a policy on a wrapped env (in-process or the graph adapter) and
 gives one row per trial: success, RUL, the task measure (object-goal distance or door
-angle), steps and return. :func:`summarize` turns rows into figures: the success rate,
-RUL mean ± std, median and geometric mean (RULs are heavy-tailed), the trials whose RUL
-was refused or that broke the tool in one execution (RUL <= 0), and the task measure.
+angle), steps and return, the peak flange force and whether the safety envelope stopped
+it. :func:`summarize` turns rows into figures: the success rate, RUL mean ± std, median
+and geometric mean (RULs are heavy-tailed), the trials whose RUL was refused or that
+broke the tool in one execution (RUL <= 0), the task measure, the median and largest peak
+flange force, the share of trials whose peak exceeds the robot's force limit
+(``max_tcp_force_n`` of the shipped envelope), and the trials the envelope stopped.
 
 ``lifespan-evaluate RUN_DIR [RUN_DIR ...]`` evaluates trained runs (``checkpoint.zip``)
 in-process with the FEA's default pipeline, and writes ``<out>/<run>.json`` with the
@@ -44,13 +47,16 @@ def run_episodes(policy: Callable, env, trials: int, seed: int,
     for i in range(trials):
         obs, info = env.reset(seed=seed if i == 0 else None)
         row = {'trial': i, 'episode_seed': int(info['episode_seed']), 'steps': 0,
-               'return': 0.0}
+               'return': 0.0, 'peak_force_n': 0.0}
         done = False
         while not done:
             obs, reward, terminated, truncated, info = env.step(policy(obs))
             row['steps'] += 1
             row['return'] += float(reward)
+            row['peak_force_n'] = max(row['peak_force_n'], float(info.get(
+                'peak_force_n', getattr(env.unwrapped, 'last_peak_force_n', 0.0))))
             done = terminated or truncated
+        row['envelope_stop'] = str(info.get('envelope_stop', ''))
         row['success'] = bool(info.get('task_success', False))
         row['task_measure'] = float(info.get('task_measure', math.nan))
         row['damage'] = None
@@ -67,9 +73,18 @@ def run_episodes(policy: Callable, env, trials: int, seed: int,
     return rows
 
 
+def force_limit_n() -> float:
+    """Return the robot's force limit: ``max_tcp_force_n`` of the shipped envelope file."""
+    from lifespan_sim.hardware.envelope import SafetyEnvelope, shipped_envelope
+    return float(SafetyEnvelope.from_yaml(shipped_envelope()).max_tcp_force_n)
+
+
 def summarize(rows: List[Dict]) -> Dict:
     """Return the figures of a list of trial rows (see the module docstring)."""
     rul = np.array([r['rul'] for r in rows], dtype=float)
+    peaks = np.array([r.get('peak_force_n', math.nan) for r in rows], dtype=float)
+    peaks = peaks[np.isfinite(peaks)]
+    limit = force_limit_n()
     finite = rul[np.isfinite(rul)]
     alive = finite[finite > 0]
     measure = np.array([r['task_measure'] for r in rows], dtype=float)
@@ -87,6 +102,11 @@ def summarize(rows: List[Dict]) -> Dict:
         'broke_in_one_execution': int(np.sum(finite <= 0)),
         'task_measure_mean': stat(np.mean, measure),
         'task_measure_std': stat(np.std, measure),
+        'peak_force_median_n': stat(np.median, peaks),
+        'peak_force_max_n': stat(np.max, peaks),
+        'force_limit_n': limit,
+        'over_force_limit_share': float(np.mean(peaks > limit)) if len(peaks) else None,
+        'envelope_stops': int(sum(bool(r.get('envelope_stop')) for r in rows)),
     }
 
 

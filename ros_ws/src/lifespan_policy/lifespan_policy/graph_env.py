@@ -62,6 +62,8 @@ class StepResult:
     loads: LoadHistory
     ee_wrench: np.ndarray
     peak_force_n: float = 0.0
+    envelope_stop: str = ''
+    robot_fault: bool = False
 
 
 class GraphTaskEnv(gym.Env):
@@ -112,9 +114,12 @@ class GraphTaskEnv(gym.Env):
                 'robot_fault': exc.robot_fault}
         self._history.append(r.loads)
         self._last_obs = obs
-        return obs, float(r.task_reward), bool(r.terminated), bool(r.truncated), {
-            'task_success': bool(r.task_success), 'ee_wrench': np.asarray(r.ee_wrench, float),
-            'loads': r.loads, 'peak_force_n': float(r.peak_force_n)}
+        info = {'task_success': bool(r.task_success),
+                'ee_wrench': np.asarray(r.ee_wrench, float), 'loads': r.loads,
+                'peak_force_n': float(r.peak_force_n)}
+        if r.envelope_stop:
+            info.update(envelope_stop=r.envelope_stop, robot_fault=r.robot_fault)
+        return obs, float(r.task_reward), bool(r.terminated), bool(r.truncated), info
 
     def load_history(self) -> LoadHistory:
         """Return the episode's loads so far; ValueError if a step of it was lost."""

@@ -37,7 +37,8 @@ import matplotlib.pyplot as plt  # noqa: E402, I100 - after selecting the backen
 import numpy as np  # noqa: E402
 
 FIGURES = ('success_rate', 'rul_mean', 'rul_median', 'rul_geomean', 'task_measure_mean',
-           'rul_refused', 'broke_in_one_execution')
+           'rul_refused', 'broke_in_one_execution', 'peak_force_median_n',
+           'over_force_limit_share', 'envelope_stops')
 RATIOS = ('rul_mean', 'rul_median', 'rul_geomean')
 MEASURE = {'object_moving': 'final object-goal distance (m)',
            'door_opening': 'final door angle (rad)'}
@@ -95,7 +96,8 @@ def tables(grouped: Dict) -> Dict:
         for method, seeds in sorted(methods.items()):
             entry['methods'][method] = {'seeds': sorted(seeds)}
             for f in FIGURES:
-                entry['methods'][method][f] = _pm([s['summary'][f] for s in seeds.values()])
+                # .get: evaluations made before a figure existed have none of it
+                entry['methods'][method][f] = _pm([s['summary'].get(f) for s in seeds.values()])
         base = methods.get('baseline', {})
         for method, seeds in sorted(methods.items()):
             if method == 'baseline':
@@ -124,14 +126,17 @@ def markdown(table: Dict) -> str:
         task = key.split('/')[0]
         lines += ['### %s' % key, '',
                   '| method | seeds | success | RUL mean | RUL median | RUL geo. mean | %s | '
-                  'refused | broke in one |' % MEASURE[task],
-                  '|---|---|---|---|---|---|---|---|---|']
+                  'refused | broke in one | peak force, median (N) | over the force limit '
+                  '| envelope stops |' % MEASURE[task],
+                  '|---|---|---|---|---|---|---|---|---|---|---|---|']
         for method, m in entry['methods'].items():
-            lines.append('| %s | %d | %s | %s | %s | %s | %s | %s | %s |' % (
+            lines.append('| %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |' % (
                 method, len(m['seeds']), _fmt(m['success_rate'], '%.2f'), _fmt(m['rul_mean']),
                 _fmt(m['rul_median']), _fmt(m['rul_geomean']),
                 _fmt(m['task_measure_mean'], '%.3f'), _fmt(m['rul_refused'], '%.1f'),
-                _fmt(m['broke_in_one_execution'], '%.1f')))
+                _fmt(m['broke_in_one_execution'], '%.1f'),
+                _fmt(m['peak_force_median_n'], '%.0f'),
+                _fmt(m['over_force_limit_share'], '%.2f'), _fmt(m['envelope_stops'], '%.1f')))
         if entry['improvement_vs_baseline']:
             lines += ['', '| against baseline | paired seeds | mean RUL | median RUL | '
                       'geo. mean RUL | success (points) |', '|---|---|---|---|---|---|']

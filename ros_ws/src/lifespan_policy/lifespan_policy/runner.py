@@ -23,6 +23,8 @@ from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METH
                                    TIME_LIMITS, TrainConfig)
 from lifespan_tools.atomic import atomic_write
 
+#: what the name of a run made without the safety envelope contains
+NO_ENVELOPE = 'noenvelope'
 FIELDS = ('episode', 'timesteps', 'success', 'rul', 'torque', 'task_measure', 'arn_lower',
           'arn_upper')
 
@@ -175,6 +177,9 @@ def main(argv=None) -> int:
         overrides = env_overrides(args.env)
     except ValueError as exc:
         parser.error(str(exc))
+    if overrides.get('envelope') is False and NO_ENVELOPE not in pathlib.Path(args.out).name:
+        parser.error("a run without the robot's safety envelope (envelope=false) says so in "
+                     'its name: put %r in the --out folder name' % NO_ENVELOPE)
     try:
         config = TrainConfig(method=args.method, task=args.task, tool=args.tool,
                              seed=args.seed, batch_size=args.batch_size,

@@ -18,6 +18,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import gymnasium as gym
 from lifespan_sim.robot import UR5eWithTool
+from lifespan_sim.sim_envelope import EnvelopeStop, SimEnvelope, tcp_pose
 from lifespan_sim.wrist_sensor import SENSOR_RATE_HZ, SensorNoise, WristSensor
 from lifespan_tools.history import LoadHistory
 from lifespan_tools.tool import load_tool
@@ -52,6 +53,12 @@ class TaskConfig:
         line of action and gives the force's direction
         (:class:`~lifespan_tools.wrist.WristConfig` ``line_hz``; 0: from
         ``wrench_smooth_hz``). An ideal sensor places it per sample.
+    :param envelope: the robot's safety envelope holds in the simulator
+        (:mod:`~lifespan_sim.sim_envelope`): a command outside it moves nothing, a flange
+        force over its limit stops the arm, and either ends the episode. On by default;
+        a run made without it says so in its name (``lifespan_policy``).
+    :param envelope_file: the envelope's YAML file ('' = the shipped
+        ``config/safety_envelope.yaml``, hardware_node's default too).
     :param out_of_plane_as_solved: with ``loads_from='contacts'``, keep the contacts'
         friction along the plate normal and their height across its thickness as the
         solver gives them (a task sets False where those are the solver's artefact:
@@ -68,6 +75,8 @@ class TaskConfig:
     wrench_smooth_hz: float = 10.0
     wrench_line_hz: float = 0.0
     out_of_plane_as_solved: bool = True
+    envelope: bool = True
+    envelope_file: str = ''
 
     def __post_init__(self):
         if not (0.01 <= self.control_period_s <= 2.0):
@@ -84,6 +93,12 @@ class TaskConfig:
         if not isinstance(self.wrench_noise, bool):
             raise ValueError('wrench_noise must be true or false, got %r'
                              % (self.wrench_noise,))
+        if not isinstance(self.envelope, bool):
+            raise ValueError('envelope must be true or false, got %r' % (self.envelope,))
+        if not isinstance(self.envelope_file, str) or (
+                self.envelope_file and not os.path.isfile(self.envelope_file)):
+            raise ValueError('envelope_file must be a safety envelope YAML file (or empty '
+                             'for the shipped one), got %r' % (self.envelope_file,))
         if not isinstance(self.out_of_plane_as_solved, bool):
             raise ValueError('out_of_plane_as_solved must be true or false, got %r'
                              % (self.out_of_plane_as_solved,))
@@ -242,6 +257,10 @@ class ToolTaskEnv(gym.Env):
         self.wrench_flags: List[np.ndarray] = []
         self._wrist: Optional[WristSensor] = None
         self._sensor_rng = np.random.default_rng(0x5E50)
+        self._sim_envelope: Optional[SimEnvelope] = None
+        #: why the safety envelope ended the last step (None: it did not)
+        self.last_stop: Optional[EnvelopeStop] = None
+        self.last_peak_force_n = 0.0
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         """Seed gymnasium's generator and, apart from it, the wrist sensor's noise."""
@@ -284,8 +303,12 @@ class ToolTaskEnv(gym.Env):
         from_wrench = self.config.loads_from == 'wrench'
         start, times, rotations = self._time, [], []
         robot, step_simulation, guard = self.robot, self.client.stepSimulation, self._guard_floor
+        monitor = self._sim_envelope.monitor if self._sim_envelope is not None else None
+        if monitor is not None:
+            monitor.begin(start)
+        held = None                 # the joints the arm holds after a force stop
         for k, target in enumerate(joint_targets(waypoints, substeps, self.smooth_moves)):
-            robot.hold(target)
+            robot.hold(target if held is None else held)
             if before_substep is not None:
                 before_substep()
             guard()
@@ -298,7 +321,13 @@ class ToolTaskEnv(gym.Env):
                 rotations.append(self.robot.tool_pose()[1])
             if self.substep_hook is not None:
                 self.substep_hook(k)
-        self._command = np.array(waypoints[-1], dtype=float)
+            if monitor is not None and held is None:
+                why = monitor.read(self._time, self._time + self._dt, wrenches[-1])
+                if why is not None:
+                    self.last_stop = EnvelopeStop('protective stop: %s' % why, True,
+                                                  self._time)
+                    held = robot.joint_positions()      # stopL: the arm comes to rest
+        self._command = np.array(waypoints[-1] if held is None else held, dtype=float)
         #: the largest flange |force| over the substeps (the step reply's peak_force_n)
         self.last_peak_force_n = float(np.max(np.linalg.norm(np.asarray(wrenches)[:, :3],
                                                              axis=1)))
@@ -311,6 +340,45 @@ class ToolTaskEnv(gym.Env):
             loads = rebuilt.history
         self.history.append(loads)
         return loads, np.median(np.asarray(wrenches), axis=0)
+
+    def envelope_refuses(self, position: Sequence[float], rotation: np.ndarray) -> bool:
+        """
+        Check a step's Cartesian target against the envelope; True if it is refused.
+
+        The move is from the tool's measured pose to ``position`` / ``rotation`` (the
+        tool frame in the base frame) over one control period, as UrArm checks it before
+        it sends anything; a refusal is :attr:`last_stop` and nothing moves.
+        """
+        if self._sim_envelope is None:
+            return False
+        pos, rot = self.robot.tool_pose()
+        base = self.robot.base_position
+        why = self._sim_envelope.check_command(
+            tcp_pose(np.asarray(pos) - base, rot),
+            tcp_pose(np.asarray(position, dtype=float) - base, rotation),
+            self.config.control_period_s)
+        if why:
+            self.last_stop = EnvelopeStop('command refused: %s' % why, False, self._time)
+        return bool(why)
+
+    def stopped_step(self) -> Tuple[LoadHistory, np.ndarray]:
+        """Record a step that did not move (a refused command): no loads, no wrench."""
+        loads = LoadHistory.empty()
+        self.history.append(loads)
+        if self.config.loads_from == 'wrench':
+            self.contact_history.append(loads)
+            self.wrench_flags.append(np.zeros(0, dtype=int))
+        self.last_peak_force_n = 0.0
+        return loads, np.zeros(6)
+
+    def envelope_outcome(self, out, info: dict):
+        """Return the step's outcome under a stop (the task's stop rule) and say why in info."""
+        if self.last_stop is None:
+            return out
+        info['envelope_stop'] = self.last_stop.reason
+        info['robot_fault'] = self.last_stop.force
+        info['task_success'] = False
+        return self.task.stop_outcome(self._steps)
 
     def _guard_floor(self) -> None:
         """
@@ -343,12 +411,18 @@ class ToolTaskEnv(gym.Env):
             self._filter_floor(True)        # after an episode that came near the floor
         self._steps, self._time, self._done = 0, 0.0, False
         self.history, self.contact_history, self.wrench_flags = [], [], []
+        self.last_stop = None
+        if self.config.envelope and self._sim_envelope is None:
+            # Around the orientation the episode starts in: the task's ready pose.
+            self._sim_envelope = SimEnvelope.from_file(self.config.envelope_file,
+                                                       self.robot.tool_pose()[1])
         if self.config.loads_from == 'wrench':
             self.wrist().begin_episode(self._sensor_rng)
 
     def _begin_step(self, action, size: int) -> np.ndarray:
         if self._done:
             raise RuntimeError('step() after the episode ended: call reset()')
+        self.last_stop = None
         return check_action(action, size)
 
     def render(self):

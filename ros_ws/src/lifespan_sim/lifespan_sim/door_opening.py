@@ -297,19 +297,25 @@ class DoorOpeningEnv(ToolTaskEnv):
         ang0, pos0 = self._angle, self._pos.copy()
         self._angle = ang0 + a[0] * cfg.max_rot_rad
         self._pos = pos0 + np.array([0.0, a[1], a[2]]) * cfg.max_step_m
-        way = [self._command.copy()]
-        for w in range(1, self.waypoints + 1):
-            f = w / self.waypoints
-            rot = self._rotation(ang0 + f * (self._angle - ang0))
-            way.append(self.robot.ik(pos0 + f * (self._pos - pos0), rot, rest=list(way[-1])))
-        loads, wrench = self.move(way, cfg.substeps, before_substep=self._springs)
+        if self.envelope_refuses(self._pos, self._rotation(self._angle)):
+            self._angle, self._pos = ang0, pos0     # nothing sent: the arm stays
+            loads, wrench = self.stopped_step()
+        else:
+            way = [self._command.copy()]
+            for w in range(1, self.waypoints + 1):
+                f = w / self.waypoints
+                rot = self._rotation(ang0 + f * (self._angle - ang0))
+                way.append(self.robot.ik(pos0 + f * (self._pos - pos0), rot,
+                                         rest=list(way[-1])))
+            loads, wrench = self.move(way, cfg.substeps, before_substep=self._springs)
         self._steps += 1
         obs = self._obs()
-        out = self.task.outcome(obs, self._steps)
-        self._done = out.success or out.truncated
-        info = {'loads': loads, 'task_success': out.success,
-                'ee_wrench': wrench, 'params': dict(self.params)}
-        return obs, out.reward, out.success, out.truncated, info
+        info = {'loads': loads, 'ee_wrench': wrench, 'params': dict(self.params)}
+        out = self.envelope_outcome(self.task.outcome(obs, self._steps), info)
+        stopped = self.last_stop is not None
+        self._done = out.success or out.truncated or stopped
+        info['task_success'] = out.success
+        return obs, out.reward, out.success or stopped, out.truncated, info
 
     def _obs(self) -> np.ndarray:
         pos, rot = self.robot.tool_pose()

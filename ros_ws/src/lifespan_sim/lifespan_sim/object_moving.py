@@ -22,6 +22,7 @@ from typing import Optional, Tuple
 
 import gymnasium as gym
 from lifespan_sim.base import check_ranges, draw, TaskConfig, ToolTaskEnv
+from lifespan_sim.robot import DOWN_FORWARD
 from lifespan_sim.tasks import ObjectMovingTask
 import numpy as np
 
@@ -153,19 +154,24 @@ class ObjectMovingEnv(ToolTaskEnv):
         # Inverse kinematics at a few way-points of the straight Cartesian segment, joint
         # targets interpolated between them (IK at every substep would cost most of the
         # step for a 3 cm move).
-        n_way = max(1, min(cfg.substeps, self.waypoints))
-        way = [self._command.copy()]
-        for w in range(1, n_way + 1):
-            xy = start + (w / n_way) * (self._target - start)
-            way.append(self.robot.ik([xy[0], xy[1], self.plate_z], rest=list(way[-1])))
-        loads, wrench = self.move(way, cfg.substeps)
+        if self.envelope_refuses([*self._target, self.plate_z], DOWN_FORWARD):
+            self._target = start                    # nothing sent: the arm stays
+            loads, wrench = self.stopped_step()
+        else:
+            n_way = max(1, min(cfg.substeps, self.waypoints))
+            way = [self._command.copy()]
+            for w in range(1, n_way + 1):
+                xy = start + (w / n_way) * (self._target - start)
+                way.append(self.robot.ik([xy[0], xy[1], self.plate_z], rest=list(way[-1])))
+            loads, wrench = self.move(way, cfg.substeps)
         self._steps += 1
         obs = self._obs()
-        out = self.task.outcome(obs, self._steps)
-        self._done = out.success or out.truncated
-        info = {'loads': loads, 'ee_wrench': wrench,
-                'task_success': out.success, 'params': dict(self.params)}
-        return obs, out.reward, out.success, out.truncated, info
+        info = {'loads': loads, 'ee_wrench': wrench, 'params': dict(self.params)}
+        out = self.envelope_outcome(self.task.outcome(obs, self._steps), info)
+        stopped = self.last_stop is not None
+        self._done = out.success or out.truncated or stopped
+        info['task_success'] = out.success
+        return obs, out.reward, out.success or stopped, out.truncated, info
 
     # -- helpers ------------------------------------------------------------------------
     def object_xy(self) -> np.ndarray:

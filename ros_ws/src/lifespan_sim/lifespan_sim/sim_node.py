@@ -64,7 +64,8 @@ def fill_step_response(reply, response, flat_loads: bool = False) -> bool:
     response.success, response.message = bool(reply.success), str(reply.message)
     response.robot_fault = bool(reply.robot_fault)
     response.peak_force_n = float(reply.peak_force_n)
-    if not reply.success:
+    response.envelope_stop = str(getattr(reply, 'envelope_stop', ''))
+    if not reply.success and not response.envelope_stop:
         return False
     response.observation = [float(v) for v in reply.observation]
     response.task_reward = float(reply.task_reward)

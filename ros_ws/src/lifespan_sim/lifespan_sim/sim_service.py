@@ -35,6 +35,7 @@ class StepReply:
     wrench: List[float] = field(default_factory=lambda: [0.0] * 6)
     robot_fault: bool = False
     peak_force_n: float = 0.0
+    envelope_stop: str = ''
 
 
 class SimService:
@@ -110,9 +111,16 @@ class SimService:
         if terminated or truncated:
             self._ready = False
         peak = float(getattr(self.env.unwrapped, 'last_peak_force_n', 0.0))
-        return StepReply(True, '', observation, reward, bool(terminated), bool(truncated),
+        stop = str(info.get('envelope_stop', ''))
+        # A step the safety envelope stopped fails as hardware_node's does (robot_fault
+        # for a force stop), and still carries the step's loads and observation: in the
+        # simulator it is a failed execution with its damage, not a lost one.
+        return StepReply(not stop, 'safety envelope: %s; the episode ended' % stop if stop
+                         else '', observation, reward, bool(terminated), bool(truncated),
                          bool(info.get('task_success', False)), loads, wrench,
-                         peak_force_n=peak if math.isfinite(peak) else 0.0)
+                         robot_fault=bool(info.get('robot_fault', False)),
+                         peak_force_n=peak if math.isfinite(peak) else 0.0,
+                         envelope_stop=stop)
 
 
 def step_problem(ready: bool, action: List[float], size: int) -> str:

@@ -67,6 +67,23 @@ class Task:
         """Return (what, value) of the task measure at which an episode succeeds."""
         raise NotImplementedError
 
+    def step_reward_bound(self) -> float:
+        """Return B > 0: a step that does not end an episode earns between -B and B."""
+        raise NotImplementedError
+
+    def stop_outcome(self, steps: int) -> Outcome:
+        """
+        Return the outcome of a step the safety envelope stopped (lifespan_sim.sim_envelope).
+
+        A failed execution, terminal, with the task reward -2 T B. A step that does not
+        end an episode earns between -B and B, so every completed episode returns at
+        least -T B (a success step earns more, never less), and the steps before a stop
+        at most (T - 1) B: a stopped execution returns at most -(T + 1) B, less than any
+        completed one, for every method (the life reward is paid on success only).
+        """
+        return Outcome(-2.0 * self.config.max_episode_steps * self.step_reward_bound(),
+                       False, False)
+
 
 class ObjectMovingTask(Task):
     """
@@ -97,6 +114,12 @@ class ObjectMovingTask(Task):
     @staticmethod
     def measure(obs) -> float:
         return float(np.linalg.norm(np.asarray(obs, dtype=float)[2:4]))
+
+    def step_reward_bound(self) -> float:
+        """(1 + alpha_dis) times the workspace's x and y spans: |d_x| + |d_y| + alpha d_ee."""
+        cfg = self.config
+        span = np.asarray(cfg.workspace_high_m, float) - np.asarray(cfg.workspace_low_m, float)
+        return float((1.0 + cfg.alpha_dis) * (span[0] + span[1]))
 
     def success_threshold(self) -> Tuple[str, float]:
         return 'success radius', float(self.config.goal_radius_m)
@@ -148,6 +171,10 @@ class DoorOpeningTask(Task):
     @staticmethod
     def measure(obs) -> float:
         return float(obs[4])
+
+    def step_reward_bound(self) -> float:
+        """1: a step that does not end the episode has the door short of the target."""
+        return 1.0
 
     def success_threshold(self) -> Tuple[str, float]:
         return 'target angle', float(self.config.target_angle_rad)

@@ -30,12 +30,16 @@ def test_ready_pose_is_the_observation_origin(env):
 def test_the_latch_holds_the_door_until_the_handle_is_pressed(env):
     env.reset(seed=0)
     for _ in range(2):
-        obs, reward, _, _, info = env.step([0.0, -0.2, 0.0])     # pull without pressing
+        obs, reward, terminated, _, info = env.step([0.0, -0.2, 0.0])   # pull, no press
+        if terminated:
+            break
     assert obs[4] < 0.01 and obs[3] < env.config.unlatch_rad and reward < 0.02
-    # The latch, not the door's spring (about 0.03 N m here), takes the 2.4 cm pull.
+    # The latch, not the door's spring (about 0.03 N m here), takes the pull, until the
+    # robot's force limit stops the arm (80 N, lifespan_sim.sim_envelope).
+    assert info['envelope_stop'].startswith('protective stop')
+    assert env.last_peak_force_n > 80.0
     loads = info['loads']
-    pull = loads.force[:, 1].sum() / loads.n_samples      # mean per substep, lever on tool, +y
-    assert pull > 50.0
+    assert loads.force[:, 1].max() > 50.0                 # the lever on the tool, +y
 
 
 def test_press_pull_opens_to_30_degrees_with_loads_in_the_plate(env):

@@ -33,8 +33,14 @@ ENV_IDS = {'object_moving': 'lifespan/ObjectMoving-v0',
 
 
 def record(task: str):
-    """Return the episodes of :data:`REFERENCE`'s recipe (seeds 0-2, action stream 7)."""
-    env = gym.make(ENV_IDS[task]).unwrapped
+    """
+    Return the episodes of :data:`REFERENCE`'s recipe (seeds 0-2, action stream 7).
+
+    Recorded before the sim had the robot's safety envelope: its recipe's random actions
+    cross it, so it runs without it (``envelope=False``); the envelope has tests of its own
+    (test_sim_envelope.py).
+    """
+    env = gym.make(ENV_IDS[task], envelope=False).unwrapped
     rng = np.random.default_rng(7)
     episodes = []
     try:
