@@ -156,8 +156,8 @@ def headline(table: dict) -> list:
     m = entry['methods']
     imp = entry['improvement_vs_baseline'].get('ours')
 
-    def fig(method, key):
-        return m[method][key]['mean']
+    def fig(method, key):           # a table from older evaluations lacks the force keys
+        return m[method].get(key, {}).get('mean')
     lines = ['| | ours (life reward) | baseline (task reward only) |', '|---|---|---|']
     for key, text, style in (('success_rate', 'success rate', '%.2f'),
                              ('rul_geomean', 'RUL, geometric mean (executions)', '%.3g'),
