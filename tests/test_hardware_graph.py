@@ -24,10 +24,15 @@ def test_policy_node_runs_a_sim_policy_on_the_fake_robot(ros_context, tmp_path):
         Parameter('fake_robot', value=True)])
     policy = PolicyNode(context=ros_context, parameter_overrides=[
         Parameter('checkpoint', value=str(tmp_path / 'run' / 'checkpoint.zip')),
-        Parameter('executions', value=2), Parameter('estimate_rul', value=False)])
+        Parameter('executions', value=1), Parameter('estimate_rul', value=False)])
     g = Spinning(ros_context, hw, policy)
+    start, rows = hw.scene.object_xy.copy(), []
     try:
-        rows, summary = policy.execute()
+        for _ in range(2):
+            # Between executions the operator puts the object back, as in a trial: a push
+            # may leave it outside the start region, and the reset then refuses to start.
+            hw.scene.object_xy = start.copy()
+            rows += policy.execute()[0]
     finally:
         g.close()
     assert len(rows) == 2 and all(1 <= r['steps'] <= 20 for r in rows)
