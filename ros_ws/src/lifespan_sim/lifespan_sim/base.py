@@ -371,14 +371,25 @@ class ToolTaskEnv(gym.Env):
         self.last_peak_force_n = 0.0
         return loads, np.zeros(6)
 
-    def envelope_outcome(self, out, info: dict):
-        """Return the step's outcome under a stop (the task's stop rule) and say why in info."""
-        if self.last_stop is None:
-            return out
-        info['envelope_stop'] = self.last_stop.reason
-        info['robot_fault'] = self.last_stop.force
-        info['task_success'] = False
-        return self.task.stop_outcome(self._steps)
+    def finish_step(self, loads: LoadHistory, wrench: np.ndarray):
+        """
+        Count the step and return gymnasium's ``(obs, reward, terminated, truncated, info)``.
+
+        The task's rules give the outcome, or its stop rule when the envelope ended the
+        step (``info['envelope_stop']``, ``info['robot_fault']``; terminal, failed).
+        """
+        self._steps += 1
+        obs = self._obs()
+        info = {'loads': loads, 'ee_wrench': wrench, 'params': dict(self.params)}
+        out = self.task.outcome(obs, self._steps)
+        if self.last_stop is not None:
+            info['envelope_stop'] = self.last_stop.reason
+            info['robot_fault'] = self.last_stop.force
+            out = self.task.stop_outcome(self._steps)
+        stopped = self.last_stop is not None
+        self._done = out.success or out.truncated or stopped
+        info['task_success'] = out.success
+        return obs, out.reward, out.success or stopped, out.truncated, info
 
     def _guard_floor(self) -> None:
         """

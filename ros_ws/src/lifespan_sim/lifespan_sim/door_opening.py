@@ -308,14 +308,7 @@ class DoorOpeningEnv(ToolTaskEnv):
                 way.append(self.robot.ik(pos0 + f * (self._pos - pos0), rot,
                                          rest=list(way[-1])))
             loads, wrench = self.move(way, cfg.substeps, before_substep=self._springs)
-        self._steps += 1
-        obs = self._obs()
-        info = {'loads': loads, 'ee_wrench': wrench, 'params': dict(self.params)}
-        out = self.envelope_outcome(self.task.outcome(obs, self._steps), info)
-        stopped = self.last_stop is not None
-        self._done = out.success or out.truncated or stopped
-        info['task_success'] = out.success
-        return obs, out.reward, out.success or stopped, out.truncated, info
+        return self.finish_step(loads, wrench)
 
     def _obs(self) -> np.ndarray:
         pos, rot = self.robot.tool_pose()

@@ -164,14 +164,7 @@ class ObjectMovingEnv(ToolTaskEnv):
                 xy = start + (w / n_way) * (self._target - start)
                 way.append(self.robot.ik([xy[0], xy[1], self.plate_z], rest=list(way[-1])))
             loads, wrench = self.move(way, cfg.substeps)
-        self._steps += 1
-        obs = self._obs()
-        info = {'loads': loads, 'ee_wrench': wrench, 'params': dict(self.params)}
-        out = self.envelope_outcome(self.task.outcome(obs, self._steps), info)
-        stopped = self.last_stop is not None
-        self._done = out.success or out.truncated or stopped
-        info['task_success'] = out.success
-        return obs, out.reward, out.success or stopped, out.truncated, info
+        return self.finish_step(loads, wrench)
 
     # -- helpers ------------------------------------------------------------------------
     def object_xy(self) -> np.ndarray:

@@ -40,33 +40,16 @@ from typing import Optional, Sequence
 from lifespan_sim.hardware.envelope import (EnvelopeError, SafetyEnvelope,
                                             shipped_envelope)
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 #: UrArm's monitoring loop rate by default (lifespan_sim.hardware.arm), Hz.
 LOOP_HZ = 125.0
 
 
-def rotvec(rotation: np.ndarray) -> np.ndarray:
-    """Return the rotation vector (axis times angle, rad) of a rotation matrix."""
-    r = np.asarray(rotation, dtype=float)
-    cos = max(-1.0, min(1.0, 0.5 * (np.trace(r) - 1.0)))
-    angle = math.acos(cos)
-    if angle < 1e-9:
-        return np.zeros(3)
-    if math.pi - angle < 1e-6:
-        # Near a half turn the skew part vanishes: the axis from the symmetric part.
-        axis = np.sqrt(np.maximum((np.diag(r) + 1.0) / 2.0, 0.0))
-        k = int(np.argmax(axis))
-        for j in range(3):
-            if j != k:
-                axis[j] = math.copysign(axis[j], r[k, j] + r[j, k])
-        return axis / np.linalg.norm(axis) * angle
-    axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    return axis / (2.0 * math.sin(angle)) * angle
-
-
 def tcp_pose(position: Sequence[float], rotation: np.ndarray) -> np.ndarray:
     """Return (x, y, z, rx, ry, rz): ur_rtde's pose form, from a position and a matrix."""
-    return np.concatenate([np.asarray(position, dtype=float), rotvec(rotation)])
+    return np.concatenate([np.asarray(position, dtype=float),
+                           Rotation.from_matrix(rotation).as_rotvec()])
 
 
 @dataclass(frozen=True)
@@ -134,7 +117,7 @@ class SimEnvelope:
         """Read ``path`` ('' = the shipped file) and centre it on ``ready_rotation``."""
         envelope = SafetyEnvelope.from_yaml(path or shipped_envelope())
         if ready_rotation is not None:
-            envelope = envelope.around(rotvec(ready_rotation))
+            envelope = envelope.around(Rotation.from_matrix(ready_rotation).as_rotvec())
         return cls(envelope)
 
     def check_command(self, current: np.ndarray, target: np.ndarray,

@@ -15,12 +15,11 @@ from lifespan_sim.hardware.arm import MotionFault, UrArm
 from lifespan_sim.hardware.envelope import SafetyEnvelope, shipped_envelope
 from lifespan_sim.hardware.fake_rtde import FakeUr
 from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
-from lifespan_sim.sim_envelope import ForceMonitor, rotvec
+from lifespan_sim.sim_envelope import ForceMonitor
 from lifespan_sim.sim_service import SimService
 from lifespan_sim.tasks import DoorOpeningTask, ObjectMovingTask
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 HOOK_PULL = [0.0, -1.0, 0.0]     # a full-speed pull on the latched handle, nothing pressed
 
@@ -47,15 +46,6 @@ def test_one_file_one_reader():
         assert getattr(sim, name) == getattr(shipped, name)
     assert sim.max_tcp_force_n == 80.0
     assert sim.reference_rotvec is not None         # centred on the ready orientation
-
-
-def test_rotvec_against_scipy():
-    rng = np.random.default_rng(3)
-    specials = [np.array([math.pi, 0, 0]), np.array([0, 0, 1e-12])]
-    for rv in list(rng.normal(size=(20, 3))) + specials:
-        m = Rotation.from_rotvec(rv).as_matrix()
-        ours = Rotation.from_rotvec(rotvec(m)).as_matrix()
-        assert np.allclose(ours, m, atol=1e-9)
 
 
 def test_the_monitor_reads_at_the_loop_rate_from_held_substeps():
