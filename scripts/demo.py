@@ -51,14 +51,16 @@ def episode(reset, step, estimate, tool_id: str, policy, max_steps: int = 1000):
     One episode through sim_node's reset/step, then its RUL through estimate_rul.
 
     ``policy(k, observation)`` gives the k-th action. Returns the last step reply, the
-    number of steps, the loads and the RUL reply; raises RuntimeError on a failed call.
+    number of steps, the loads and the RUL reply; raises RuntimeError on a failed call. A
+    step the robot's safety envelope stopped ends the episode with its loads (a failed
+    execution).
     """
     obs = call(reset, ResetEpisode.Request(seed=0)).observation
     history, steps, reply = [], 0, None
     while steps < max_steps:
         reply = call(step, StepEpisode.Request(
             action=[float(a) for a in policy(steps, obs)]))
-        if not reply.success:
+        if not reply.success and not reply.envelope_stop:
             raise RuntimeError('step: %s' % reply.message)
         steps += 1
         obs = reply.observation

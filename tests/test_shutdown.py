@@ -78,7 +78,8 @@ def serve_steps(node, calls: int, action, reset_seed=0):
             reply = call(reset, ResetEpisode.Request(seed=reset_seed + served), 60.0)
             assert reply.success, reply.message
         reply = call(step, StepEpisode.Request(action=action), 60.0)
-        assert reply.success, reply.message
+        # A step the safety envelope stopped is served too: it ends the episode.
+        assert reply.success or reply.envelope_stop, reply.message
         done = reply.terminated or reply.truncated
         served += 1
     return step

@@ -24,8 +24,14 @@ WORST_DOOR = {'tool1': 'turn to press (hook)', 'tool2': 'press, then turn while 
 
 
 def _results(env_cls, config_cls, compare, tool_id, fea_cache):
-    """Run a task's strategies with ``tool_id``: ``{key: rul}``, all of them successful."""
-    env = env_cls(config_cls(tool=tool_id))
+    """
+    Run a task's strategies with ``tool_id``: ``{key: rul}``, all of them successful.
+
+    Without the robot's safety envelope, as the tables were measured: what each strategy
+    does to the tool, whatever force it takes (under the envelope the hook is stopped at
+    124-126 N on Tool1, ``lifespan_sim/test/test_sim_envelope.py``).
+    """
+    env = env_cls(config_cls(tool=tool_id, envelope=False))
     try:
         result = compare(env, ToolModel.from_id(tool_id, cache_dir=fea_cache))
     finally:

@@ -7,6 +7,8 @@ sim_node:
     gui: false
     control_period_s: 0.0     # 0 = the task's own: object_moving 0.25 s, door_opening 0.5 s
     physics_hz: 240.0
+    envelope: true            # the robot's safety envelope holds in the sim
+    envelope_file: ''         # '' = config/safety_envelope.yaml, hardware_node's too
     tool_friction_min: 0.2
     tool_friction_max: 0.4
     floor_friction_min: 0.4

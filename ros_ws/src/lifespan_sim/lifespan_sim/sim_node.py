@@ -125,6 +125,12 @@ class SimNode(Node):
         self.declare_parameter('wrench_line_hz', defaults.wrench_line_hz, _range(
             0.0, 250.0, 'with wrench_noise: longer low-pass that places the line of action '
             "and the force's direction (Hz; 0 = from wrench_smooth_hz)"))
+        self.declare_parameter('envelope', defaults.envelope, ParameterDescriptor(
+            description="the robot's safety envelope holds in the sim (a force over its "
+                        'limit or a command outside it ends the episode)', read_only=True))
+        self.declare_parameter('envelope_file', defaults.envelope_file, ParameterDescriptor(
+            description="safety envelope YAML ('' = the shipped one, hardware_node's too)",
+            read_only=True))
         for name in randomized:
             lo, hi = getattr(dr, name)
             self.declare_parameter(name + '_min', lo, _range(0.0, 100.0, name + ' low'))
@@ -134,13 +140,15 @@ class SimNode(Node):
             self.declare_parameter(name, getattr(defaults, name), _range(lo, hi, text))
         p = {n: self.get_parameter(n).value for n in (
             'tool', 'seed', 'gui', 'control_period_s', 'physics_hz', 'loads_from',
-            'wrench_noise', 'wrench_smooth_hz', 'wrench_line_hz')}
+            'wrench_noise', 'wrench_smooth_hz', 'wrench_line_hz', 'envelope',
+            'envelope_file')}
         rand = rand_cls(*[(self.get_parameter(n + '_min').value,
                            self.get_parameter(n + '_max').value) for n in randomized])
         base = config_cls(physics_hz=p['physics_hz'], randomization=rand,
                           loads_from=p['loads_from'], wrench_noise=p['wrench_noise'],
                           wrench_smooth_hz=p['wrench_smooth_hz'],
-                          wrench_line_hz=p['wrench_line_hz'])
+                          wrench_line_hz=p['wrench_line_hz'], envelope=p['envelope'],
+                          envelope_file=p['envelope_file'])
         if p['control_period_s'] > 0.0:
             base = dataclasses.replace(base, control_period_s=p['control_period_s'])
         if tunable:
