@@ -35,6 +35,7 @@ import sys
 
 from lifespan_bringup_py import graph_config
 from lifespan_bringup_py.graph_config import ConfigError, MODES
+from lifespan_tools.cli import command
 
 
 def shipped_configs() -> pathlib.Path:
@@ -58,6 +59,7 @@ def resolve(name: str) -> pathlib.Path:
     return shipped
 
 
+@command('lifespan-bringup')
 def main(argv=None) -> int:
     """Command-line entry (see the module docstring)."""
     parser = argparse.ArgumentParser(

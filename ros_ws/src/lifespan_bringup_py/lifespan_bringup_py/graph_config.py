@@ -26,6 +26,7 @@ import pathlib
 from typing import Dict, Optional, Tuple
 
 from lifespan_tools import discovery
+from lifespan_tools.yaml_io import yaml_problem
 import yaml
 
 MODES = ('one_process', 'processes')
@@ -170,11 +171,15 @@ class GraphConfig:
                 if isinstance(value, str) and value and not pathlib.Path(value).is_file():
                     raise ConfigError('%s: nodes.%s.%s: no file %s' % (where, kind, name,
                                                                        value))
+        from lifespan_sim.tasks import TASKS
         for kind, params in list(self.nodes.items()) + [('(top level)', self.shared)]:
-            tool = params.get('tool')
+            tool, task = params.get('tool'), params.get('task')
             if isinstance(tool, str) and tool.endswith(('.yaml', '.yml')) and \
                     not pathlib.Path(tool).is_file():
                 raise ConfigError('%s: nodes.%s.tool: no tool file %s' % (where, kind, tool))
+            if task is not None and task not in TASKS:
+                raise ConfigError('%s: nodes.%s.task: %r is not a task (one of %s)'
+                                  % (where, kind, task, tuple(TASKS)))
 
     def parameters(self, kind: str, declared) -> dict:
         """Return ``kind``'s parameters with the shared ones it ``declared`` filled in."""
@@ -242,7 +247,7 @@ def load(path, overrides=(), mode: Optional[str] = None,
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
-        raise ConfigError('%s: not YAML: %s' % (path, exc)) from exc
+        raise ConfigError('%s: %s' % (path, yaml_problem(exc))) from exc
     return from_mapping(data, str(path), overrides, mode, namespace, domain_id)
 
 

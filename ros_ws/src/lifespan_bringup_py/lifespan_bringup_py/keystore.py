@@ -44,6 +44,8 @@ import tempfile
 from typing import Dict, Iterable, List, Tuple
 from xml.sax.saxutils import escape
 
+from lifespan_tools.cli import command
+
 #: the enclaves' common root
 ROOT = '/lifespan'
 #: the orchestrator's own participant (readiness: discovery only)
@@ -292,6 +294,7 @@ def enclave_of(kind: str) -> str:
     return '%s/%s' % (ROOT, kind)
 
 
+@command('lifespan-keystore')
 def main(argv=None) -> int:
     """Command-line entry (see the module docstring)."""
     parser = argparse.ArgumentParser(

@@ -30,6 +30,7 @@ import sys
 import time
 
 from lifespan_bringup_py.graph_config import MODES
+from lifespan_tools.cli import command
 
 METHODS = ('ours', 'baseline')
 #: episodes per run by default: the paper's E = 2,500 (27-28.5k steps on Object-Moving Tool1)
@@ -255,6 +256,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     return args
 
 
+@command('lifespan-demo')
 def main(argv=None) -> int:
     """Command-line entry (see the module docstring)."""
     args = parse_args(argv)

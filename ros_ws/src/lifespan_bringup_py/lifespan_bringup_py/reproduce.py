@@ -42,8 +42,10 @@ from typing import Dict, List, Optional, Tuple
 
 from lifespan_policy.arn import MODES as ARN_MODES
 from lifespan_policy.report import CONVERGED, converged
+from lifespan_policy.runner import env_overrides
 from lifespan_policy.train import TIME_LIMITS, TrainConfig
 from lifespan_tools.atomic import atomic_write
+from lifespan_tools.cli import command
 import numpy as np
 
 OM_TOOLS = ('tool1', 'tool2', 'tool3', 'tool4')
@@ -574,6 +576,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@command('lifespan-reproduce')
 def main(argv=None) -> int:
     """Command-line entry (see the module docstring)."""
     parser = build_parser()
@@ -590,8 +593,13 @@ def main(argv=None) -> int:
                                       arn_mode=args.arn_mode,
                                       om_observe_time=args.om_observe_time)
                 if fnmatch.fnmatch(r.name, args.only)]
+        # The door overrides are fields of the door's config (checked before any run).
+        TrainConfig(task='door_opening', tool='tool1',
+                    env_overrides=env_overrides(args.door_env))
     except ValueError as exc:
         parser.error(str(exc))
+    if not runs and not args.report_only:
+        parser.error('no run matches --only %r (see --list)' % args.only)
     if args.list:
         for r in runs:
             print(r.name, ' '.join(r.train_args()))

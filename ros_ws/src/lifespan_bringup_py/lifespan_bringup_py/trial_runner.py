@@ -20,10 +20,12 @@ executions-to-failure table of finished trials.
 """
 
 import argparse
+import pathlib
 import sys
 
 from lifespan_bringup_py.trial import describe, FailureRule, report, run_trial, summary, \
     TrialLog
+from lifespan_tools.cli import command
 
 
 def execution(env, sac, with_history: bool = False):
@@ -112,6 +114,17 @@ def fault_clearer(client, timeout_s: float = 60.0, ask=input, say=print):
     return recover
 
 
+def read_log(path: str) -> TrialLog:
+    """Return the trial log at ``path`` for a report; ValueError if it is none."""
+    if not pathlib.Path(path).is_file():
+        raise ValueError('%s: no such trial log' % path)
+    log = TrialLog(path)
+    if not log.description:
+        raise ValueError('%s: not a trial log (no "trial" line)' % path)
+    return log
+
+
+@command('lifespan-trial')
 def main(argv=None) -> int:
     """Command-line entry (``lifespan-trial``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
@@ -134,7 +147,7 @@ def main(argv=None) -> int:
     ros_argv = sys.argv if argv is None else ['lifespan-trial'] + list(argv)
     args = parser.parse_args(remove_ros_args(ros_argv)[1:])
     if args.report:
-        print(report([summary(TrialLog(p)) for p in args.report]))
+        print(report([summary(read_log(p)) for p in args.report]))
         return 0
     if not args.checkpoint or not args.log:
         parser.error('--checkpoint and --log are needed (or --report)')

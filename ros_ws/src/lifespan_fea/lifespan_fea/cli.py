@@ -22,6 +22,7 @@ from lifespan_fea.mesh import MeshConfig
 from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
 from lifespan_fea.service import default_cache_dir
 from lifespan_tools.atomic import atomic_write
+from lifespan_tools.cli import command
 from lifespan_tools.history import HistoryError, load_history
 from lifespan_tools.tool import builtin_tool_ids, load_tool, ToolFileError
 
@@ -142,6 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@command('lifespan-fea')
 def main(argv=None) -> int:
     """Entry point of the ``lifespan-fea`` console script."""
     args = build_parser().parse_args(argv)

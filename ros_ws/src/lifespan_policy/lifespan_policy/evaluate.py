@@ -26,6 +26,7 @@ from typing import Callable, Dict, List, Optional
 
 from lifespan_fea.damage import RUL_CAP
 from lifespan_tools.atomic import atomic_write
+from lifespan_tools.cli import command
 import numpy as np
 
 #: rul_of(history) -> (RUL, element damage or None); raises ValueError if refused.
@@ -154,6 +155,7 @@ def evaluate_run(run_dir, trials: int = 100, seed: int = 10_000, model=None,
             'mean_element_damage': np.mean(damage, axis=0).tolist() if damage else None}
 
 
+@command('lifespan-evaluate')
 def main(argv=None) -> int:
     """Command-line entry (``lifespan-evaluate``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])

@@ -29,6 +29,7 @@ import sys
 from typing import Dict, List
 
 from lifespan_tools.atomic import atomic_write
+from lifespan_tools.cli import command
 import matplotlib
 
 matplotlib.use('Agg')
@@ -160,6 +161,15 @@ def _legend_or(ax, empty: str) -> None:
 #: elsewhere it measures which method converged, not the life reward (R_life is positive
 #: only on success, so it also acts as a success bonus).
 CONVERGED = 0.9
+
+
+def read_report(path: pathlib.Path) -> dict:
+    """Return one lifespan-evaluate report; ValueError naming the file if it is not JSON."""
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError('%s: not a lifespan-evaluate report (not JSON: %s)'
+                         % (path, exc)) from exc
 
 
 def converged(*success_rates: float) -> bool:
@@ -333,7 +343,7 @@ def write_report(eval_dir, runs_dir, out_dir) -> Dict:
     """Write every file of the report (module docstring); return the tables."""
     eval_dir, out = pathlib.Path(eval_dir), pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    reports = [json.loads(p.read_text()) for p in sorted(eval_dir.glob('*.json'))]
+    reports = [read_report(p) for p in sorted(eval_dir.glob('*.json'))]
     reports = [r for r in reports if 'summary' in r and 'config' in r]
     if not reports:
         raise ValueError('no lifespan-evaluate reports in %s' % eval_dir)
@@ -347,6 +357,7 @@ def write_report(eval_dir, runs_dir, out_dir) -> Dict:
     return table
 
 
+@command('lifespan-report')
 def main(argv=None) -> int:
     """Command-line entry (``lifespan-report``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])

@@ -22,6 +22,7 @@ from lifespan_policy.arn import MODES as ARN_MODES
 from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METHODS, TASKS,
                                    TIME_LIMITS, TrainConfig)
 from lifespan_tools.atomic import atomic_write
+from lifespan_tools.cli import command
 
 #: what the name of a run made without the safety envelope contains
 NO_ENVELOPE = 'noenvelope'
@@ -130,6 +131,7 @@ def env_overrides(items: List[str]) -> dict:
     return out
 
 
+@command('lifespan-train')
 def main(argv=None) -> int:
     """Command-line entry (``lifespan-train``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])

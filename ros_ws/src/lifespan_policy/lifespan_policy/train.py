@@ -118,16 +118,22 @@ class TrainConfig:
                              % self.target_entropy)
         if self.learning_starts < 0:
             raise ValueError('learning_starts must be >= 0, got %r' % self.learning_starts)
-        if self.env_overrides:
-            import dataclasses
-            from lifespan_sim.tasks import task_entry
-            cls = task_entry(self.task).config
-            unknown = set(self.env_overrides) - {f.name for f in dataclasses.fields(cls)}
-            if unknown:
-                raise ValueError('env_overrides %s are not fields of %s'
-                                 % (sorted(unknown), cls.__name__))
-            if 'tool' in self.env_overrides:
-                raise ValueError("env_overrides may not set 'tool': it is TrainConfig.tool")
+        import dataclasses
+        from lifespan_sim.tasks import task_entry
+        from lifespan_tools.tool import load_tool
+        cls = task_entry(self.task).config
+        unknown = set(self.env_overrides) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise ValueError('env_overrides %s are not fields of %s'
+                             % (sorted(unknown), cls.__name__))
+        if 'tool' in self.env_overrides:
+            raise ValueError("env_overrides may not set 'tool': it is TrainConfig.tool")
+        # Before any env is built: a bad tool id or file (ToolFileError), and the task's
+        # own checks of its config (e.g. a tool the door has no ready pose for).
+        # (Nested ranges, given as mappings, are the env factory's to convert.)
+        load_tool(self.tool)
+        cls(tool=self.tool, **{k: v for k, v in self.env_overrides.items()
+                               if not isinstance(v, dict)})
 
     @property
     def time_limit_bootstrap(self) -> bool:

@@ -8,15 +8,13 @@ A task subclasses :class:`ToolTaskEnv`, builds its scene in ``__init__`` after c
 ``super().__init__``, and calls :meth:`ToolTaskEnv.move` from ``step``.
 """
 
-import contextlib
-import ctypes
 from dataclasses import dataclass, fields, replace
 import math
 import os
-import sys
 from typing import List, Optional, Sequence, Tuple
 
 import gymnasium as gym
+from lifespan_sim.quiet import silent_stdout
 from lifespan_sim.robot import UR5eWithTool
 from lifespan_sim.sim_envelope import EnvelopeStop, SimEnvelope, tcp_pose
 from lifespan_sim.wrist_sensor import SENSOR_RATE_HZ, SensorNoise, WristSensor
@@ -136,30 +134,6 @@ def check_ranges(ranges: object) -> None:
 def draw(ranges: object, rng: np.random.Generator) -> dict:
     """Draw every field of a dataclass of ranges uniformly, in field order: {name: value}."""
     return {f.name: float(rng.uniform(*getattr(ranges, f.name))) for f in fields(ranges)}
-
-
-@contextlib.contextmanager
-def silent_stdout():
-    """
-    Send what C code prints to standard output to /dev/null while inside.
-
-    pybullet prints ``argv[0]=`` at every connect, with C stdio, into the output of
-    whatever builds an environment (the demo, a script piped into another program).
-    Python's ``sys.stdout`` cannot catch that, so file descriptor 1 itself is redirected,
-    and C's buffers are flushed before it is restored.
-    """
-    libc = ctypes.CDLL(None)
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        libc.fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
 
 
 def check_action(action, size: int) -> np.ndarray:

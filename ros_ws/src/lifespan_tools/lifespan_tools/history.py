@@ -181,6 +181,19 @@ def _as_xyz(value: Any, name: str) -> np.ndarray:
     return arr
 
 
+def _json_samples(samples: list, path: pathlib.Path):
+    """Yield (time, [(point, force)]) of a JSON history's samples; HistoryError if malformed."""
+    for i, s in enumerate(samples):
+        if not isinstance(s, dict) or 'time' not in s:
+            raise HistoryError('%s: sample %d has no "time"' % (path, i))
+        loads = s.get('loads', [])
+        if not isinstance(loads, list) or not all(
+                isinstance(ld, dict) and 'point' in ld and 'force' in ld for ld in loads):
+            raise HistoryError('%s: sample %d: "loads" must be a list of {"point", "force"}'
+                               % (path, i))
+        yield s['time'], [(ld['point'], ld['force']) for ld in loads]
+
+
 def load_history(path: pathlib.Path) -> LoadHistory:
     """Read a ``.npz`` or ``.json`` history file (formats in the module docstring)."""
     path = pathlib.Path(path)
@@ -194,10 +207,12 @@ def load_history(path: pathlib.Path) -> LoadHistory:
                                                data['force'])
         if path.suffix == '.json':
             doc = json.loads(path.read_text())
-            samples = doc['samples'] if isinstance(doc, dict) else doc
-            return LoadHistory.from_samples(
-                (s['time'], [(ld['point'], ld['force']) for ld in s.get('loads', [])])
-                for s in samples)
+            samples = doc.get('samples') if isinstance(doc, dict) else doc
+            if not isinstance(samples, list):
+                raise HistoryError('%s: no list of samples (expected {"samples": [{"time": '
+                                   't, "loads": [{"point": [x, y], "force": [fx, fy]}]}]} '
+                                   'or the list itself)' % path)
+            return LoadHistory.from_samples(_json_samples(samples, path))
     except HistoryError:
         raise
     except (OSError, ValueError, KeyError, TypeError) as exc:

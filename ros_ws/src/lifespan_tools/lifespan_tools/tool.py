@@ -13,7 +13,7 @@ import math
 import pathlib
 from typing import Any, Dict, List, Sequence, Tuple, Union
 
-from lifespan_tools.yaml_io import load_yaml
+from lifespan_tools.yaml_io import load_yaml, yaml_problem
 import shapely
 from shapely.geometry import Polygon
 from shapely.ops import unary_union
@@ -241,7 +241,7 @@ def _parse(text: str, source: str) -> Any:
     try:
         return load_yaml(text)
     except Exception as exc:  # noqa: B902 - any YAML error becomes a file error
-        raise ToolFileError('%s: not valid YAML: %s' % (source, exc)) from exc
+        raise ToolFileError('%s: %s' % (source, yaml_problem(exc))) from exc
 
 
 def _number(value: Any, key: str, source: str) -> float:

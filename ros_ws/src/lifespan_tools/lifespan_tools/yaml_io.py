@@ -26,6 +26,14 @@ NumberLoader.add_implicit_resolver(
     list('-+0123456789.'))
 
 
+def yaml_problem(exc: Exception) -> str:
+    """Return a YAML error in one line: where (line, column) and what."""
+    mark = getattr(exc, 'problem_mark', None)
+    problem = getattr(exc, 'problem', None) or str(exc)
+    where = ' at line %d, column %d' % (mark.line + 1, mark.column + 1) if mark else ''
+    return ' '.join(('not YAML%s: %s' % (where, problem)).split())
+
+
 def load_yaml(text: str) -> Any:
     """Parse YAML text with :class:`NumberLoader`."""
     return yaml.load(text, Loader=NumberLoader)

@@ -66,7 +66,7 @@ def test_user_file_loads_like_builtin(tmp_path):
                          'poissons_ratio: 0.3, density_kg_m3: 1000, basquin_a: 1e62, '
                          'basquin_b: 8}'), 'must be a number'),
     (lambda t: t.replace('material: asa', 'material: unobtainium'), 'unknown material'),
-    (lambda t: 'regions: [', 'not valid YAML'),
+    (lambda t: 'regions: [', 'not YAML at line'),
 ])
 def test_bad_files_get_clear_errors(tmp_path, edit, message):
     path = tmp_path / 'bad.yaml'

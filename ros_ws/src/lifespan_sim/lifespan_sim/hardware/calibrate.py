@@ -24,6 +24,8 @@ TCP pose of the ready-to-open pose (``--ready-pose``, or read from the robot wit
 import argparse
 import sys
 
+from lifespan_tools.cli import command
+from lifespan_tools.yaml_io import yaml_problem
 import numpy as np
 import yaml
 
@@ -31,7 +33,10 @@ import yaml
 def read_board(path) -> dict:
     """Return {id: (4, 2) corners} from a board YAML file; ValueError if malformed."""
     with open(path) as fh:
-        data = yaml.safe_load(fh)
+        try:
+            data = yaml.safe_load(fh)
+        except yaml.YAMLError as exc:
+            raise ValueError('%s: %s' % (path, yaml_problem(exc))) from exc
     if not isinstance(data, dict) or not data:
         raise ValueError('%s: a board is a mapping of marker ids to 4 corners' % path)
     board = {}
@@ -53,6 +58,7 @@ def residual_mm(plane, image, board) -> float:
     return 1e3 * float(max(errors))
 
 
+@command('lifespan-calibrate')
 def main(argv=None) -> int:
     """Command-line entry (``lifespan-calibrate``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])

@@ -19,6 +19,7 @@ import math
 import pathlib
 from typing import Optional, Sequence, Tuple
 
+from lifespan_tools.yaml_io import yaml_problem
 import numpy as np
 import yaml
 
@@ -95,7 +96,10 @@ class SafetyEnvelope:
     @classmethod
     def from_yaml(cls, path) -> 'SafetyEnvelope':
         """Read the limits from a YAML mapping of these field names (unknown keys refused)."""
-        data = yaml.safe_load(pathlib.Path(path).read_text()) or {}
+        try:
+            data = yaml.safe_load(pathlib.Path(path).read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise ValueError('%s: %s' % (path, yaml_problem(exc))) from exc
         if not isinstance(data, dict):
             raise ValueError('%s: the safety envelope must be a mapping' % path)
         known = {f.name for f in fields(cls)}
