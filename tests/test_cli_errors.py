@@ -162,5 +162,16 @@ def test_guard_and_traceback_on_request(monkeypatch, capsys):
         main()
 
 
+
+def test_no_pybullet_banner():
+    """Building an env prints nothing of pybullet's (its banner, its argv[0] line)."""
+    code = ('from lifespan_sim.door_opening import DoorOpeningEnv\n'
+            'DoorOpeningEnv().close()\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert 'pybullet' not in out.stdout + out.stderr and 'argv' not in out.stdout, out
+
+
 if __name__ == '__main__':
     sys.exit(pytest.main([__file__, '-v']))
