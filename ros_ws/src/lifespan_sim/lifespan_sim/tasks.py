@@ -17,6 +17,10 @@ from typing import Callable, Dict, Tuple
 import numpy as np
 
 
+#: How far (rad) the door can close beyond shut: its end stop (-0.01 rad) twice over.
+DOOR_BELOW_RAD = 0.02
+
+
 @dataclass(frozen=True)
 class Outcome:
     """One step's result under a task's rules."""
@@ -71,18 +75,29 @@ class Task:
         """Return B > 0: a step that does not end an episode earns between -B and B."""
         raise NotImplementedError
 
+    def step_reward_range(self) -> Tuple[float, float]:
+        """Return (lo, hi): a step that does not end an episode earns within [lo, hi]."""
+        bound = self.step_reward_bound()
+        return -bound, bound
+
     def stop_outcome(self, steps: int) -> Outcome:
         """
         Return the outcome of a step the safety envelope stopped (lifespan_sim.sim_envelope).
 
-        A failed execution, terminal, with the task reward -2 T B. A step that does not
-        end an episode earns between -B and B, so every completed episode returns at
-        least -T B (a success step earns more, never less), and the steps before a stop
-        at most (T - 1) B: a stopped execution returns at most -(T + 1) B, less than any
-        completed one, for every method (the life reward is paid on success only).
+        A failed execution, terminal, with the task reward T lo - (t - 1) hi - (hi - lo) at
+        step t, where a step that does not end an episode earns within [lo, hi]
+        (:meth:`step_reward_range`). Every completed episode returns at least T lo (a
+        success step earns more, never less) and the t - 1 steps before a stop at most
+        (t - 1) hi, so a stopped execution returns at most T lo - (hi - lo): less than any
+        completed one, for every method (the life reward is paid on success only). It is
+        the least penalty with that property, so that a stop early in an episode (the
+        door: about -1 at the first step) does not outweigh what the task pays; a fixed
+        -2 T B (-12 on the door) left SAC opening the door 0.24 rad of its 0.52 in six
+        steps, never to the target (the sim README, "The safety envelope").
         """
-        return Outcome(-2.0 * self.config.max_episode_steps * self.step_reward_bound(),
-                       False, False)
+        lo, hi = self.step_reward_range()
+        T = self.config.max_episode_steps
+        return Outcome(float(T * lo - (steps - 1) * hi - (hi - lo)), False, False)
 
 
 class ObjectMovingTask(Task):
@@ -175,6 +190,15 @@ class DoorOpeningTask(Task):
     def step_reward_bound(self) -> float:
         """1: a step that does not end the episode has the door short of the target."""
         return 1.0
+
+    def step_reward_range(self) -> Tuple[float, float]:
+        """
+        (-DOOR_BELOW_RAD / target, 1): the door short of the target, never shut beyond.
+
+        The door's end stop is at -0.01 rad; :data:`DOOR_BELOW_RAD` is twice that, for the
+        solver's penetration of the stop.
+        """
+        return -DOOR_BELOW_RAD / float(self.config.target_angle_rad), 1.0
 
     def success_threshold(self) -> Tuple[str, float]:
         return 'target angle', float(self.config.target_angle_rad)

@@ -69,7 +69,8 @@ def test_a_yank_is_stopped_as_the_arm_stops_it(door):
     assert terminated and not truncated and not info['task_success']
     assert info['robot_fault'] and info['envelope_stop'].startswith('protective stop')
     assert 'max_tcp_force_n 80.0' in info['envelope_stop']
-    assert reward == DoorOpeningTask(door.config).stop_outcome(1).reward == -12.0
+    assert reward == DoorOpeningTask(door.config).stop_outcome(1).reward
+    assert reward == pytest.approx(6 * -0.02 / math.radians(30) - (1 + 0.02 / math.radians(30)))
     with pytest.raises(RuntimeError, match='after the episode ended'):
         door.step(HOOK_PULL)
     # the arm held where it stopped: the rest of the period moved it by little
@@ -127,11 +128,18 @@ def test_a_refused_command_moves_nothing(tmp_path):
 def test_a_stopped_execution_returns_less_than_any_completed_one(task, config):
     rules, T = task(config), config.max_episode_steps
     bound = rules.step_reward_bound()
-    worst_completed = -T * bound                    # every step at its worst
+    if task is DoorOpeningTask:     # the door at its end stop (-0.01 rad) or at the target
+        lowest, highest = -0.01 / config.target_angle_rad, 1.0
+    else:                           # every step at its worst; the best is the goal (0)
+        lowest, highest = -bound, 0.0
+    worst_completed = T * lowest
     for t in range(1, T + 1):
-        best_before = (t - 1) * max(bound if task is DoorOpeningTask else 0.0, 0.0)
+        best_before = (t - 1) * highest
         assert best_before + rules.stop_outcome(t).reward < worst_completed
         assert not rules.stop_outcome(t).success
+    # the least penalty of that kind: no more than one step's range below it
+    lo, hi = rules.step_reward_range()
+    assert rules.stop_outcome(1).reward == pytest.approx(T * lo - (hi - lo))
     if task is ObjectMovingTask:     # the bound holds over the whole workspace
         lo, hi = np.array(config.workspace_low_m), np.array(config.workspace_high_m)
         corner = np.concatenate([hi - lo, hi - np.array(config.goal_xy_m)])
