@@ -5,7 +5,7 @@ Each CLI's ``main`` is called in this process on a bad tool, a bad task, a missi
 and a malformed file (whichever of these it takes). It must return or exit with code 2,
 print no traceback, and end its standard error with one line naming the problem: the
 tool's own ``<prog>: error: ...`` (lifespan_tools.cli), or argparse's usage and error.
-Two of them also run as console scripts, as a user runs them.
+Two of them also run as the installed console scripts ``ros2 run`` starts.
 """
 
 import importlib
@@ -14,6 +14,7 @@ import os
 import subprocess
 import sys
 
+from project_paths import INSTALL
 import pytest
 
 #: (module of the main, prog, argv, a word the error line must contain)
@@ -138,13 +139,15 @@ def test_console_script_says_one_line(package, prog, argv, word, bad_files, tmp_
         argv += ['--out', str(tmp_path / 'run')]
     env = dict(os.environ)
     env.pop('LIFESPAN_TRACEBACK', None)
-    out = subprocess.run(['ros2', 'run', package, prog] + argv, capture_output=True,
-                         text=True, timeout=120, env=env)
+    exe = INSTALL / package / 'lib' / package / prog      # where ros2 run finds it
+    out = subprocess.run([str(exe)] + argv, capture_output=True, text=True, timeout=120,
+                         env=env)
     assert out.returncode == 2, out
     assert 'Traceback' not in out.stderr
     lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(prog + ': error:') and word in lines[0], \
-        out.stderr
+    assert lines[-1].startswith(prog + ': error:') and word in lines[-1], out.stderr
+    if not lines[0].startswith('usage:'):       # argparse's form, else one line
+        assert len(lines) == 1, out.stderr
 
 
 def test_guard_and_traceback_on_request(monkeypatch, capsys):

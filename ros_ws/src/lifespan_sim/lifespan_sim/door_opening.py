@@ -28,10 +28,16 @@ reports that share as ``out_of_plane_fraction`` and drops it (plane stress).
   return of holding the door there to the end of the horizon. With the per-step reward
   alone, ending the episode forfeits the steps left, and SAC learnt to hold the door just
   short of the target (final angle median 0.46 rad against 0.52, 1-2% success after
-  2,500 episodes, where random actions succeed 8% of the time). ``success_extra``
-  (default 0: the paper's reward) adds a constant to the success step's reward: with the
-  bonus alone, holding the door at 80% of the target for six steps returns 4.8, and
-  opening it about 5.2.
+  2,500 episodes, where random actions succeed 8% of the time). Neither the bonus nor
+  ``success_extra`` is the paper's (its reward is theta_door / theta_target alone).
+  ``success_extra`` (default 2) adds a constant to the success step's reward. Under the
+  robot's safety envelope the door opens only by pressing the handle fully and then
+  pulling at nearly full speed, and success at the last step earns the bonus of one
+  step: without the extra, SAC held the door at 0.31-0.37 rad (its deterministic policy
+  reached 0.50 of the 0.52 rad) and succeeded in 0 of 250 episodes in every window after
+  the first 500 (Tool1, seed 7, both methods); with 2, the baseline succeeded in 203,
+  241 and 224 of 250 (episodes 1,000-1,750). See docs/results/sim_studies, "The safety
+  envelope".
 """
 
 from dataclasses import dataclass, field
@@ -123,7 +129,7 @@ class DoorOpeningConfig(TaskConfig):
     lever_in_tool_m: Optional[Tuple[float, float]] = None
     ready_angle_rad: Optional[float] = None
     success_bonus: bool = True
-    success_extra: float = 0.0
+    success_extra: float = 2.0
     randomization: DoorRandomization = field(default_factory=DoorRandomization)
 
     def __post_init__(self):

@@ -127,7 +127,10 @@ def test_door_opening_rules_by_hand():
     assert task.outcome(short, 2).reward == pytest.approx(0.5)
     done = np.array([0, 0, 0, 0.3, target + 0.01], dtype=np.float32)
     out = task.outcome(done, 4)
-    assert out.success and out.reward == pytest.approx((target + 0.01) / target * 3, rel=1e-6)
+    # success at step 4 of 6: the bonus (1 + 6 - 4) times the angle, plus the extra (2)
+    assert cfg.success_extra == 2.0
+    assert out.success and out.reward == pytest.approx((target + 0.01) / target * 3 + 2.0,
+                                                       rel=1e-6)
     assert task.outcome(short, 6).truncated
     assert task.start_problem(np.zeros(5, dtype=np.float32)) == ''
     assert 'not back within' in task.start_problem(short)
