@@ -163,7 +163,9 @@ def headline(table: dict) -> list:
     for key, text, style in (('success_rate', 'success rate', '%.2f'),
                              ('rul_geomean', 'RUL, geometric mean (executions)', '%.3g'),
                              ('rul_median', 'RUL, median', '%.3g'),
-                             ('rul_mean', 'RUL, mean', '%.3g'),
+                             ('rul_mean', "RUL, mean (the paper's figure)", '%.3g'),
+                             ('life_executions', 'tool life under repeated use, L '
+                              '(executions)', '%.3g'),
                              ('task_measure_mean', 'final object-goal distance (m)', '%.3f'),
                              ('broke_in_one_execution', 'trials that broke the tool', '%.0f'),
                              ('peak_force_median_n', 'peak flange force, median (N)', '%.0f'),
@@ -175,9 +177,12 @@ def headline(table: dict) -> list:
                                            style % b if b is not None else '–'))
     if not imp:
         return lines
-    factors = '%.3g× (mean RUL), %.3g× (median), %.3g× (geometric mean); success %+.0f points' % (
-        imp['rul_mean']['mean'], imp['rul_median']['mean'], imp['rul_geomean']['mean'],
-        imp['success_points']['mean'])
+    life = imp.get('life_executions', {}).get('mean')
+    factors = '%.3g× (mean RUL), %.3g× (median), %.3g× (geometric mean), %s (life L); ' \
+        'success %+.0f points' % (imp['rul_mean']['mean'], imp['rul_median']['mean'],
+                                  imp['rul_geomean']['mean'],
+                                  '–' if life is None else '%.3g×' % life,
+                                  imp['success_points']['mean'])
     rates = {name: fig(name, 'success_rate') for name in METHODS}
     short = [name for name, r in rates.items() if r is None or not converged(r)]
     if not short:

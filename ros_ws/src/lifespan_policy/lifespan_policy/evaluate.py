@@ -14,7 +14,9 @@ flange force, the share of trials whose peak exceeds the robot's force limit
 ``lifespan-evaluate RUN_DIR [RUN_DIR ...]`` evaluates trained runs (``checkpoint.zip``)
 in-process with the FEA's default pipeline, and writes ``<out>/<run>.json`` with the
 summary, the rows and the mean element damage over the trials (the heat-map of
-:mod:`lifespan_policy.report`).
+:mod:`lifespan_policy.report`). The summary also gives the tool's life under repeated
+use, L = 1 / max_i mean_e D_ie executions over every trial, with a bootstrap 90% interval
+(:mod:`lifespan_policy.tool_life`).
 """
 
 import argparse
@@ -25,6 +27,7 @@ import sys
 from typing import Callable, Dict, List, Optional
 
 from lifespan_fea.damage import RUL_CAP
+from lifespan_policy.tool_life import repeated_use_life
 from lifespan_tools.atomic import atomic_write
 from lifespan_tools.cli import command
 import numpy as np
@@ -147,12 +150,18 @@ def evaluate_run(run_dir, trials: int = 100, seed: int = 10_000, model=None,
     finally:
         env.close()
     damage = [r.pop('damage') for r in rows]
+    summary = summarize(rows)
+    summary.update(repeated_use_life(damage, seed=seed))
     damage = [d for d in damage if d is not None and np.all(np.isfinite(d))]
     return {'run': run_dir.name, 'config': state['config'],
             'trained_timesteps': state['num_timesteps'], 'trained_episodes': len(state['rows']),
-            'eval_seed': seed, 'fea_model': fea_model, 'summary': summarize(rows),
+            'eval_seed': seed, 'fea_model': fea_model, 'summary': summary,
             'trials': rows,
             'mean_element_damage': np.mean(damage, axis=0).tolist() if damage else None}
+
+
+def _g(value) -> str:
+    return '-' if value is None else '%.3g' % value
 
 
 @command('lifespan-evaluate')
@@ -179,10 +188,12 @@ def main(argv=None) -> int:
             return 2
         atomic_write(out / (report['run'] + '.json'), json.dumps(report, indent=1))
         s = report['summary']
-        print('%s: success %.2f, RUL mean %.3g median %.3g geomean %s, refused %d' % (
-            report['run'], s['success_rate'], s['rul_mean'] or math.nan,
-            s['rul_median'] or math.nan, '%.3g' % s['rul_geomean'] if s['rul_geomean']
-            else '-', s['rul_refused']), flush=True)
+        print('%s: success %.2f, RUL mean %.3g median %.3g geomean %s, refused %d; '
+              'life L %s executions (90%%: %s-%s)' % (
+                  report['run'], s['success_rate'], s['rul_mean'] or math.nan,
+                  s['rul_median'] or math.nan, '%.3g' % s['rul_geomean'] if s['rul_geomean']
+                  else '-', s['rul_refused'], _g(s['life_executions']), _g(s['life_low']),
+                  _g(s['life_high'])), flush=True)
     return 0
 
 

@@ -39,8 +39,11 @@ import numpy as np  # noqa: E402
 
 FIGURES = ('success_rate', 'rul_mean', 'rul_median', 'rul_geomean', 'task_measure_mean',
            'rul_refused', 'broke_in_one_execution', 'peak_force_median_n',
-           'over_force_limit_share', 'envelope_stops')
-RATIOS = ('rul_mean', 'rul_median', 'rul_geomean')
+           'over_force_limit_share', 'envelope_stops', 'life_executions',
+           'life_executions_capped')
+#: The factors against the baseline: on the paper's mean RUL (and its median, geometric
+#: mean) and on the tool's life under repeated use, L (lifespan_policy.tool_life).
+RATIOS = ('rul_mean', 'rul_median', 'rul_geomean', 'life_executions')
 MEASURE = {'object_moving': 'final object-goal distance (m)',
            'door_opening': 'final door angle (rad)'}
 
@@ -85,8 +88,9 @@ def _pm(values) -> Dict:
 
 def _ratios(seeds: Dict, base: Dict, f: str) -> List[float]:
     """Per seed both have, figure ``f`` of the method over baseline's (baseline's > 0)."""
-    return [seeds[k]['summary'][f] / base[k]['summary'][f] for k in sorted(set(seeds) & set(base))
-            if seeds[k]['summary'][f] and base[k]['summary'][f] and base[k]['summary'][f] > 0]
+    pairs = [(seeds[k]['summary'].get(f), base[k]['summary'].get(f))
+             for k in sorted(set(seeds) & set(base))]
+    return [a / b for a, b in pairs if a and b and b > 0]
 
 
 def tables(grouped: Dict) -> Dict:
@@ -126,25 +130,28 @@ def markdown(table: Dict) -> str:
     for key, entry in table.items():
         task = key.split('/')[0]
         lines += ['### %s' % key, '',
-                  '| method | seeds | success | RUL mean | RUL median | RUL geo. mean | %s | '
+                  '| method | seeds | success | RUL mean | RUL median | RUL geo. mean | '
+                  'life L (executions) | %s | '
                   'refused | broke in one | peak force, median (N) | over the force limit '
                   '| envelope stops |' % MEASURE[task],
-                  '|---|---|---|---|---|---|---|---|---|---|---|---|']
+                  '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
         for method, m in entry['methods'].items():
-            lines.append('| %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |' % (
+            lines.append('| %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |' % (
                 method, len(m['seeds']), _fmt(m['success_rate'], '%.2f'), _fmt(m['rul_mean']),
-                _fmt(m['rul_median']), _fmt(m['rul_geomean']),
+                _fmt(m['rul_median']), _fmt(m['rul_geomean']), _fmt(m['life_executions']),
                 _fmt(m['task_measure_mean'], '%.3f'), _fmt(m['rul_refused'], '%.1f'),
                 _fmt(m['broke_in_one_execution'], '%.1f'),
                 _fmt(m['peak_force_median_n'], '%.0f'),
                 _fmt(m['over_force_limit_share'], '%.2f'), _fmt(m['envelope_stops'], '%.1f')))
         if entry['improvement_vs_baseline']:
-            lines += ['', '| against baseline | paired seeds | mean RUL | median RUL | '
-                      'geo. mean RUL | success (points) |', '|---|---|---|---|---|---|']
+            lines += ['', "| against baseline | paired seeds | mean RUL (the paper's) | "
+                      'median RUL | geo. mean RUL | life L | success (points) |',
+                      '|---|---|---|---|---|---|---|']
             for method, imp in entry['improvement_vs_baseline'].items():
-                lines.append('| %s | %d | %s× | %s× | %s× | %s |' % (
+                lines.append('| %s | %d | %s× | %s× | %s× | %s× | %s |' % (
                     method, len(imp['seeds']), _fmt(imp['rul_mean']), _fmt(imp['rul_median']),
-                    _fmt(imp['rul_geomean']), _fmt(imp['success_points'], '%+.0f')))
+                    _fmt(imp['rul_geomean']), _fmt(imp['life_executions']),
+                    _fmt(imp['success_points'], '%+.0f')))
         lines.append('')
     return '\n'.join(lines)
 
