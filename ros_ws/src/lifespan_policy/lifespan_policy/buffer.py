@@ -7,7 +7,12 @@ step T (its own last step) and was successful trains on
     R = R_task + gamma_b^(T - t) * R_life^(e),   R_life^(e) = 1{success} * norm_e(value),
 
 where norm_e uses the normaliser's bounds *at sampling time* (Algorithm 1 relabels every
-transition of an episode once its RUL is known). An SB3 ``ReplayBuffer`` subclass, passed
+transition of an episode once its RUL is known). ``ours_damage`` (outside the paper,
+``life_reward='damage'``) trains on R_task + gamma_b^(T - t) R_dmg^(e) for *every* ended
+episode, with R_dmg^(e) = -(D_e - D_lower) / max(D_upper - D_lower, D_lower), D_e =
+1 / (RUL_e + 1) the execution's damage and the bounds ARN's (percentiles of the last 500
+episodes' damages, all of them, EMA-smoothed), linear and unclipped
+(:meth:`LifespanReplayBuffer.damage_reward`). An SB3 ``ReplayBuffer`` subclass, passed
 to SAC as ``replay_buffer_class`` (``HerReplayBuffer`` is the precedent for episode
 bookkeeping and relabelling at sampling time):
 
@@ -40,8 +45,17 @@ import numpy as np
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
-#: life-reward kinds: 'arn' (ours, torque), 'static' (R = -1/eta + 1), 'none' (baseline)
-LIFE_REWARDS = ('arn', 'static', 'none')
+#: life-reward kinds: 'arn' (ours, torque), 'static' (R = -1/eta + 1), 'none' (baseline),
+#: 'damage' (ours_damage: every episode, from its damage; :func:`damage_of`)
+LIFE_REWARDS = ('arn', 'static', 'none', 'damage')
+
+
+def damage_of(rul: np.ndarray) -> np.ndarray:
+    """
+    Return an execution's damage D = 1 / (RUL + 1) (RUL = 1 / D - 1, the tool's worst
+    element), from its RUL.
+    """
+    return 1.0 / (np.asarray(rul, dtype=float) + 1.0)
 
 
 class LifespanReplayBuffer(ReplayBuffer):
@@ -147,6 +161,9 @@ class LifespanReplayBuffer(ReplayBuffer):
             self._ep_value[k] = float(value)
         if self.life_reward == 'arn' and how != 'cut':
             self.normalizer.end_episode(float(value) if success and finite else None)
+        elif self.life_reward == 'damage' and how != 'cut':
+            # every ended episode's damage joins the bounds' history, success or not
+            self.normalizer.end_episode(float(damage_of(value)) if finite else None)
         self.episodes_ended += 1
         self._current[env] = self._next_id
         self._next_id += 1
@@ -172,18 +189,38 @@ class LifespanReplayBuffer(ReplayBuffer):
         """Return gamma_b^(T - t) R_life for the given transitions (0 where none)."""
         if self.life_reward == 'none':
             return np.zeros(len(batch_inds))
-        _, success, last, value = self.episode_outcome(batch_inds, env_indices)
-        ok = success & np.isfinite(value)
+        closed, success, last, value = self.episode_outcome(batch_inds, env_indices)
+        # ours_damage: every ended episode; the others: successful ones (the paper's 1{success})
+        ok = (closed if self.life_reward == 'damage' else success) & np.isfinite(value)
         out = np.zeros(len(batch_inds))
         if not ok.any():
             return out
-        if self.life_reward == 'arn':
+        if self.life_reward == 'damage':
+            r = self.damage_reward(damage_of(value[ok]))
+        elif self.life_reward == 'arn':
             r = self.normalizer.normalize(value[ok])
         else:                                   # static: R = -1 / eta + 1
             r = 1.0 - 1.0 / value[ok]
         t = self.steps[batch_inds, env_indices][ok]
         out[ok] = self.gamma_b ** (last[ok] - t) * r
         return out
+
+    def damage_reward(self, damage: np.ndarray) -> np.ndarray:
+        """
+        Return ours_damage's R_dmg = -(D - D_lower) / scale of damages D (0 before bounds).
+
+        The scale is the bounds' spread, or D_lower where the spread is smaller (the bounds
+        coincide when every recent execution did the same, and a spread of 0 would make
+        every damage cost nothing). Linear and unclipped: a breaking execution costs in
+        proportion to its damage (lifespan_policy README, "ours_damage").
+        """
+        lo, hi = self.normalizer.lower, self.normalizer.upper
+        if lo is None:
+            return np.zeros(np.shape(damage))
+        scale = max(hi - lo, lo)
+        if not scale > 0:
+            return np.zeros(np.shape(damage))
+        return -(np.asarray(damage, dtype=float) - lo) / scale
 
     def _get_samples(self, batch_inds: np.ndarray, env=None) -> ReplayBufferSamples:
         """

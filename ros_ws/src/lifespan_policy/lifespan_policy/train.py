@@ -28,7 +28,7 @@ from lifespan_sim.tasks import TASK_RULES
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-METHODS = ('ours', 'baseline', 'static', 'torque')
+METHODS = ('ours', 'baseline', 'static', 'torque', 'ours_damage')
 #: The registered tasks (lifespan_sim.tasks, the one registry).
 TASKS = tuple(TASK_RULES)
 #: The task measure of an observation (name, function): the object-goal distance (m) for
@@ -104,6 +104,9 @@ class TrainConfig:
             raise ValueError('fea_model must be one of %s, got %r' % (MODELS, self.fea_model))
         if self.method not in METHODS:
             raise ValueError('method must be one of %s, got %r' % (METHODS, self.method))
+        if self.method == 'ours_damage' and self.arn_mode != 'linear':
+            raise ValueError("ours_damage's bounds are linear (a log form would saturate "
+                             'what a breaking execution costs), got arn_mode %r' % self.arn_mode)
         if self.task not in TASKS:
             raise ValueError('task must be one of %s, got %r' % (TASKS, self.task))
         for name in ('batch_size', 'buffer_size'):
@@ -168,7 +171,8 @@ class TrainConfig:
 
 def buffer_kwargs(config: TrainConfig) -> Dict:
     """Return the replay_buffer_kwargs of a method."""
-    life = {'ours': 'arn', 'torque': 'arn', 'static': 'static', 'baseline': 'none'}
+    life = {'ours': 'arn', 'torque': 'arn', 'static': 'static', 'baseline': 'none',
+            'ours_damage': 'damage'}
     return {'gamma_b': config.decay, 'life_reward': life[config.method],
             'value_key': 'torque' if config.method == 'torque' else 'rul',
             'arn': ArnConfig(mode=config.arn_mode, invert=config.method == 'torque'),

@@ -250,3 +250,53 @@ def test_more_than_one_env_is_refused_with_the_reason():
     act = gym.spaces.Box(-1, 1, (1,), np.float32)
     with pytest.raises(ValueError, match='one env'):
         LifespanReplayBuffer(16, obs, act, device='cpu', n_envs=2)
+
+
+def test_ours_damage_rewards_every_episode_by_its_damage_worked_by_hand():
+    """
+    ours_damage: R_dmg = -(D - D_lower) / (D_upper - D_lower), D = 1 / (RUL + 1), on every
+    ended episode, success or not, unclipped.
+    """
+    buf = _buffer(gamma_b=0.5, life_reward='damage')
+    _episode(buf, 2, rul=9.0, task_success=True)        # D = 0.1: bounds (0.1, 0.1)
+    _episode(buf, 2, rul=3.0, task_success=False)       # D = 0.25: bounds (0.1, 0.25)
+    # beta = 0, alpha_s = 1: the bounds are the min and max of the damages so far
+    assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 0.25))
+    _episode(buf, 2, rul=-0.9, task_success=False)      # broke the tool: D = 10
+    assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 10.0))
+    r = _rewards(buf, range(6))
+    # with bounds (0.1, 10): R_dmg = -(D - 0.1) / 9.9, weights 0.5^(1 - t)
+    dmg = [-(d - 0.1) / 9.9 for d in (0.1, 0.25, 10.0)]
+    expect = []
+    for d in dmg:
+        expect += [-1 + 0.5 * d, -1 + d]
+    assert r == pytest.approx(expect, rel=1e-6)
+    # the failed gentle episode still pays for its damage, and the breaking one costs the
+    # most (-1 at its end: the whole range), the gentlest nothing
+    assert r[5] < r[3] < r[1] == pytest.approx(-1.0)
+
+
+def test_ours_damage_is_not_saturated_by_a_breaking_execution():
+    buf = _buffer(size=64, gamma_b=1.0, life_reward='damage',
+                  arn=ArnConfig(beta=5.0, alpha_s=0.2))
+    for _ in range(60):
+        _episode(buf, 1, rul=999.0, task_success=True)   # D = 1e-3
+    _episode(buf, 1, rul=1.0, task_success=True)         # D = 0.5
+    _episode(buf, 1, rul=-0.99, task_success=True)       # D = 100: the tool breaks
+    lo, hi = buf.normalizer.lower, buf.normalizer.upper
+    # the 95th percentile of 62 damages, 60 of them 1e-3, is 1e-3: the bounds coincide,
+    # and the scale is the lower bound itself
+    assert lo == pytest.approx(1e-3) and hi == pytest.approx(1e-3)
+    r = _rewards(buf, [0, 60, 61]) + 1.0                 # life reward (task -1 each)
+    assert r[0] == pytest.approx(0.0, abs=1e-6)
+    # in proportion to the damage above the lower bound: no saturation
+    assert r[1] == pytest.approx(-(0.5 - 1e-3) / 1e-3, rel=1e-5)
+    assert r[2] == pytest.approx(-(100 - 1e-3) / 1e-3, rel=1e-5)
+
+
+def test_ours_damage_config():
+    from lifespan_policy.train import buffer_kwargs, TrainConfig
+    kw = buffer_kwargs(TrainConfig(method='ours_damage'))
+    assert kw['life_reward'] == 'damage' and kw['value_key'] == 'rul'
+    with pytest.raises(ValueError, match='linear'):
+        TrainConfig(method='ours_damage', arn_mode='log')

@@ -22,11 +22,14 @@ def test_a_short_run_trains_and_records_every_episode(method, tool1):
     assert all(np.isfinite(r['torque']) for r in rows)
     assert sac.num_timesteps == 60 and buf.size() == 60
     assert buf.life_reward == {'ours': 'arn', 'torque': 'arn', 'static': 'static',
-                               'baseline': 'none'}[method]
+                               'baseline': 'none', 'ours_damage': 'damage'}[method]
     # The buffer's value is the method's: ARN over RULs for ours, over torques for torque.
     successes = [r for r in rows if r['success']]
     if method in ('ours', 'torque'):
         assert buf.normalizer.updates == len(successes)
+    if method == 'ours_damage':             # every episode's damage, success or not
+        assert buf.normalizer.updates == len(rows)
+        assert list(buf.normalizer.history) == pytest.approx([1 / (r['rul'] + 1) for r in rows])
     # A sampled batch is finite (the life reward never puts NaN into training).
     batch = buf.sample(32)
     assert np.all(np.isfinite(batch.rewards.numpy()))
