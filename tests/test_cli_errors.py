@@ -165,7 +165,6 @@ def test_guard_and_traceback_on_request(monkeypatch, capsys):
         main()
 
 
-
 def test_no_pybullet_banner():
     """Building an env prints nothing of pybullet's (its banner, its argv[0] line)."""
     code = ('from lifespan_sim.door_opening import DoorOpeningEnv\n'

@@ -25,9 +25,11 @@ DOCS = sorted([REPO / 'README.md', REPO / 'CHANGELOG.md']
               + list((REPO / 'ros_ws' / 'src').glob('*/README.md')))
 LINK = re.compile(r'\[[^\]]*\]\(([^)\s]+)\)')
 TICKS = re.compile(r'`([^`\n]+)`')
-PATH = re.compile(r'^(?:\./)?(?:[\w.-]+/)+[\w.-]+/?$|^[\w.-]+\.(?:py|yaml|yml|md|sh|json|msg|srv|txt|cfg|xml)$')
+PATH = re.compile(r'^(?:\./)?(?:[\w.-]+/)+[\w.-]+/?$'
+                  r'|^[\w.-]+\.(?:py|yaml|yml|md|sh|json|msg|srv|txt|cfg|xml)$')
 PLACEHOLDER = re.compile(r'[<>*{}$]|\.\.\.|_min/max'
-                         r'|^(?:out|OUT|out_dir|/tmp|~|/work|/dev|/proc|/opt|/usr|/etc|share)(?:/|$)'
+                         r'|^(?:out|OUT|out_dir|/tmp|~|/work|/dev|/proc|/opt|/usr|/etc'
+                         r'|share)(?:/|$)'
                          r'|^https?:|^[A-Z_]+/'
                          # ROS types of other packages, gym ids and topics, a docker image
                          r'|^(?:std_srvs|std_msgs|geometry_msgs|sensor_msgs|visualization_msgs'

@@ -51,10 +51,7 @@ LIFE_REWARDS = ('arn', 'static', 'none', 'damage')
 
 
 def damage_of(rul: np.ndarray) -> np.ndarray:
-    """
-    Return an execution's damage D = 1 / (RUL + 1) (RUL = 1 / D - 1, the tool's worst
-    element), from its RUL.
-    """
+    """Return an execution's damage D = 1 / (RUL + 1) (its worst element's) from its RUL."""
     return 1.0 / (np.asarray(rul, dtype=float) + 1.0)
 
 

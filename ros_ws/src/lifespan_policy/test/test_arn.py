@@ -254,8 +254,9 @@ def test_more_than_one_env_is_refused_with_the_reason():
 
 def test_ours_damage_rewards_every_episode_by_its_damage_worked_by_hand():
     """
-    ours_damage: R_dmg = -(D - D_lower) / (D_upper - D_lower), D = 1 / (RUL + 1), on every
-    ended episode, success or not, unclipped.
+    Check ours_damage's reward on every ended episode, success or not, unclipped.
+
+    R_dmg = -(D - D_lower) / (D_upper - D_lower), D = 1 / (RUL + 1).
     """
     buf = _buffer(gamma_b=0.5, life_reward='damage')
     _episode(buf, 2, rul=9.0, task_success=True)        # D = 0.1: bounds (0.1, 0.1)
