@@ -89,3 +89,41 @@ def test_each_package_declares_what_it_imports_from_the_project():
             if '<exec_depend>%s</exec_depend>' % dep not in xml:
                 missing.append('%s uses %s' % (package, dep))
     assert not missing, missing
+
+
+#: Functions of the packages still over MAX_LINES (issue: a newcomer's project), with their
+#: length today: none may grow, none may join, and one made short must leave this list.
+MAX_LINES = 60
+KNOWN_LONG = {
+    'lifespan_bringup_py/lifespan_bringup_py/orchestrator.py:_one_process': 76,
+    'lifespan_policy/lifespan_policy/frames.py:contact_frame': 69,
+    'lifespan_policy/lifespan_policy/runner.py:run': 65,
+    'lifespan_sim/lifespan_sim/hardware/fake_rtde.py:control': 91,
+    'lifespan_sim/lifespan_sim/sim_node.py:__init__': 91,
+    'lifespan_tools/lifespan_tools/tool.py:parse_tool': 88,
+}
+
+
+def long_functions():
+    """Return {path:name: lines} of the packages' functions over MAX_LINES (tests aside)."""
+    out = {}
+    for package in FORBIDDEN:
+        for path in package_files(package):
+            if 'test' in path.relative_to(SRC / package).parts[0]:
+                continue
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    lines = node.end_lineno - node.lineno + 1
+                    if lines > MAX_LINES:
+                        out['%s:%s' % (path.relative_to(SRC), node.name)] = lines
+    return out
+
+
+def test_no_function_grows_past_60_lines():
+    found = long_functions()
+    new = {k: v for k, v in found.items() if k not in KNOWN_LONG}
+    grown = {k: v for k, v in found.items() if k in KNOWN_LONG and v > KNOWN_LONG[k]}
+    gone = sorted(set(KNOWN_LONG) - set(found))
+    assert not new, 'functions over %d lines: %s' % (MAX_LINES, new)
+    assert not grown, 'known long functions that grew: %s' % grown
+    assert not gone, 'now at most %d lines, take them off KNOWN_LONG: %s' % (MAX_LINES, gone)

@@ -165,6 +165,11 @@ class GraphConfig:
             if needs_fea and 'fea_node' not in self.nodes:
                 raise ConfigError('%s: %s needs fea_node for the RUL (policy_node: or '
                                   'estimate_rul: false)' % (where, worker))
+        self._check_files_and_tasks()
+
+    def _check_files_and_tasks(self) -> None:
+        """Raise ConfigError if a file parameter, a tool file or a task is not there."""
+        where = self.source
         for kind, params in self.nodes.items():
             for name in FILE_PARAMETERS:
                 value = params.get(name)

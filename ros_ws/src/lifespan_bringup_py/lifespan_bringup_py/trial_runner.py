@@ -124,9 +124,8 @@ def read_log(path: str) -> TrialLog:
     return log
 
 
-@command('lifespan-trial')
-def main(argv=None) -> int:
-    """Command-line entry (``lifespan-trial``)."""
+def build_parser() -> argparse.ArgumentParser:
+    """Return ``lifespan-trial``'s options."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--checkpoint')
     parser.add_argument('--log', help='trial log (JSON lines); resumed if it exists')
@@ -143,6 +142,48 @@ def main(argv=None) -> int:
     parser.add_argument('--max-executions', type=int, default=10_000)
     parser.add_argument('--timeout-s', type=float, default=60.0)
     parser.add_argument('--report', nargs='+', metavar='LOG', help='print the table, exit')
+    return parser
+
+
+def trial_through_graph(node, args, sac, config: dict, rule: FailureRule) -> str:
+    """Run the trial of ``args`` through the graph's services from ``node``; its result."""
+    from lifespan_interfaces.srv import RecordExecution
+    from lifespan_policy.client_node import graph_env
+    p = {'task': config.get('task', 'object_moving'), 'tool': config.get('tool', 'tool1'),
+         'reset_service': 'reset', 'step_service': 'step', 'rul_service': 'estimate_rul',
+         'service_timeout_s': args.timeout_s, 'retries': 2}
+    env, transport = graph_env(node, p, estimator=False)
+    transport.wait(args.timeout_s, rul=False)
+    record = None
+    if args.record:
+        client = node.create_client(RecordExecution, args.record)
+        if not client.wait_for_service(timeout_sec=args.timeout_s):
+            raise RuntimeError('no service %s' % args.record)
+        record = recorder(client, p['tool'], args.timeout_s)
+    log = TrialLog(args.log, describe(task=p['task'], tool=p['tool'],
+                                      method=args.method or config.get('method', '?'),
+                                      checkpoint=args.checkpoint))
+    if log.rows:
+        print('resuming after execution %d' % len(log.rows), file=sys.stderr)
+
+    def confirm(question):
+        return input(question + ' [y/N] ').strip().lower() in ('y', 'yes')
+    clear = None
+    if args.clear_fault:
+        from std_srvs.srv import Trigger
+        clear = node.create_client(Trigger, args.clear_fault)
+        if not clear.wait_for_service(timeout_sec=args.timeout_s):
+            raise RuntimeError('no service %s' % args.clear_fault)
+    return run_trial(execution(env, sac, record is not None), log, rule, confirm,
+                     record, lambda line: print(line, file=sys.stderr),
+                     fault_clearer(clear, args.timeout_s,
+                                   say=lambda line: print(line, file=sys.stderr)))
+
+
+@command('lifespan-trial')
+def main(argv=None) -> int:
+    """Command-line entry (``lifespan-trial``)."""
+    parser = build_parser()
     from rclpy.utilities import remove_ros_args     # --ros-args --enclave ... go to rclpy
     ros_argv = sys.argv if argv is None else ['lifespan-trial'] + list(argv)
     args = parser.parse_args(remove_ros_args(ros_argv)[1:])
@@ -157,49 +198,19 @@ def main(argv=None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     import rclpy
-    from lifespan_interfaces.srv import RecordExecution
     from lifespan_policy import checkpoint
-    from lifespan_policy.client_node import graph_env, spin_in_thread
+    from lifespan_policy.client_node import spin_in_thread
     from rclpy.node import Node
     try:
         sac, state = checkpoint.load_policy(args.checkpoint)
     except checkpoint.CheckpointError as exc:
         print('lifespan-trial: %s' % exc, file=sys.stderr)
         return 2
-    config = state.get('config') or {}
     rclpy.init(args=ros_argv)
     node = Node('trial_runner')
     spinner = spin_in_thread(node)
     try:
-        p = {'task': config.get('task', 'object_moving'), 'tool': config.get('tool', 'tool1'),
-             'reset_service': 'reset', 'step_service': 'step', 'rul_service': 'estimate_rul',
-             'service_timeout_s': args.timeout_s, 'retries': 2}
-        env, transport = graph_env(node, p, estimator=False)
-        transport.wait(args.timeout_s, rul=False)
-        record = None
-        if args.record:
-            client = node.create_client(RecordExecution, args.record)
-            if not client.wait_for_service(timeout_sec=args.timeout_s):
-                raise RuntimeError('no service %s' % args.record)
-            record = recorder(client, p['tool'], args.timeout_s)
-        log = TrialLog(args.log, describe(task=p['task'], tool=p['tool'],
-                                          method=args.method or config.get('method', '?'),
-                                          checkpoint=args.checkpoint))
-        if log.rows:
-            print('resuming after execution %d' % len(log.rows), file=sys.stderr)
-
-        def confirm(question):
-            return input(question + ' [y/N] ').strip().lower() in ('y', 'yes')
-        clear = None
-        if args.clear_fault:
-            from std_srvs.srv import Trigger
-            clear = node.create_client(Trigger, args.clear_fault)
-            if not clear.wait_for_service(timeout_sec=args.timeout_s):
-                raise RuntimeError('no service %s' % args.clear_fault)
-        result = run_trial(execution(env, sac, record is not None), log, rule, confirm,
-                           record, lambda line: print(line, file=sys.stderr),
-                           fault_clearer(clear, args.timeout_s,
-                                         say=lambda line: print(line, file=sys.stderr)))
+        result = trial_through_graph(node, args, sac, state.get('config') or {}, rule)
     except (RuntimeError, ValueError, OSError) as exc:
         print('lifespan-trial: %s' % exc, file=sys.stderr)
         return 2

@@ -131,9 +131,8 @@ def env_overrides(items: List[str]) -> dict:
     return out
 
 
-@command('lifespan-train')
-def main(argv=None) -> int:
-    """Command-line entry (``lifespan-train``)."""
+def build_parser() -> argparse.ArgumentParser:
+    """Return ``lifespan-train``'s options (the learner's defaults: TrainConfig's)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     d = TrainConfig()
     parser.add_argument('--method', choices=METHODS, default=d.method)
@@ -172,6 +171,13 @@ def main(argv=None) -> int:
     parser.add_argument('--tensorboard', action='store_true', help='scalars to OUT/tb')
     parser.add_argument('--progress-bar', action='store_true',
                         help="SB3's progress bar with an ETA (a terminal, not a log file)")
+    return parser
+
+
+@command('lifespan-train')
+def main(argv=None) -> int:
+    """Command-line entry (``lifespan-train``)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     import torch
     torch.set_num_threads(1)

@@ -37,7 +37,13 @@ reports that share as ``out_of_plane_fraction`` and drops it (plane stress).
   reached 0.50 of the 0.52 rad) and succeeded in 0 of 250 episodes in every window after
   the first 500 (Tool1, seed 7, both methods); with 2, the baseline succeeded in 203,
   241 and 224 of 250 (episodes 1,000-1,750). See docs/results/sim_studies, "The safety
-  envelope".
+  envelope". ``handle_reward`` (default 0: off; outside the paper too) adds that times
+  the handle's progress to each step's reward: its angle over ``unlatch_rad`` (at most 1)
+  while the door is shut, 1 once it is open. Under the envelope every way to the door
+  goes through a full press first (a pull on the latched door is stopped), and the door's
+  reward pays nothing for it: on seed 0 SAC learnt to keep still (never stopped, never
+  opened in 2,000 episodes). With 0.5 it pressed the handle open and pulled gently
+  (0.02-0.04 rad median, 3 successes in 2,500 episodes): not enough to be a default.
 """
 
 from dataclasses import dataclass, field
@@ -130,6 +136,7 @@ class DoorOpeningConfig(TaskConfig):
     ready_angle_rad: Optional[float] = None
     success_bonus: bool = True
     success_extra: float = 2.0
+    handle_reward: float = 0.0
     randomization: DoorRandomization = field(default_factory=DoorRandomization)
 
     def __post_init__(self):
@@ -138,6 +145,8 @@ class DoorOpeningConfig(TaskConfig):
             raise ValueError('max_rot_rad in (0, 1] and target_angle_rad in (0, 1.5) rad')
         if not (0.0 <= self.success_extra <= 100.0):
             raise ValueError('success_extra must lie in [0, 100], got %r' % (self.success_extra,))
+        if not (0.0 <= self.handle_reward <= 10.0):
+            raise ValueError('handle_reward must lie in [0, 10], got %r' % (self.handle_reward,))
         if self.lever_in_tool_m is None and self.tool not in READY_POSES:
             why = UNSUITED.get(self.tool, 'it is not a built-in tool of this task')
             raise ValueError('no ready-to-open pose for tool %r (%s): give lever_in_tool_m '

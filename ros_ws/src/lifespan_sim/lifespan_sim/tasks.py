@@ -19,6 +19,8 @@ import numpy as np
 
 #: How far (rad) the door can close beyond shut: its end stop (-0.01 rad) twice over.
 DOOR_BELOW_RAD = 0.02
+#: The door is open (its latch free) beyond this angle: the latched end stop (0.3 deg).
+DOOR_OPEN_RAD = 0.005
 
 
 @dataclass(frozen=True)
@@ -160,9 +162,11 @@ class DoorOpeningTask(Task):
     """
     Door-Opening: obs = (tool rotation about x, tool y, tool z, handle, door angle).
 
-    Reward theta_door / theta_target (paper eq. OD_TASK_reward), times (1 + T - t) on the
-    success step with ``success_bonus``, plus ``success_extra`` there; success at the
-    target angle; truncated at T.
+    Reward theta_door / theta_target (paper eq. OD_TASK_reward) plus ``handle_reward``
+    times the handle's progress (its angle over ``unlatch_rad``, at most 1, and 1 once the
+    door is open: outside the paper, see :mod:`lifespan_sim.door_opening`); times
+    (1 + T - t) on the success step with ``success_bonus``, plus ``success_extra`` there;
+    success at the target angle; truncated at T.
     """
 
     name = 'door_opening'
@@ -176,7 +180,7 @@ class DoorOpeningTask(Task):
         door = float(obs[4])
         success = door >= cfg.target_angle_rad
         truncated = (not success) and steps >= cfg.max_episode_steps
-        reward = door / cfg.target_angle_rad
+        reward = door / cfg.target_angle_rad + cfg.handle_reward * self.handle_progress(obs)
         if success and cfg.success_bonus:
             reward *= 1 + cfg.max_episode_steps - steps
         if success:
@@ -193,12 +197,21 @@ class DoorOpeningTask(Task):
 
     def step_reward_range(self) -> Tuple[float, float]:
         """
-        (-DOOR_BELOW_RAD / target, 1): the door short of the target, never shut beyond.
+        Return (-DOOR_BELOW_RAD / target, 1 + handle_reward).
 
-        The door's end stop is at -0.01 rad; :data:`DOOR_BELOW_RAD` is twice that, for the
-        solver's penetration of the stop.
+        The door is short of the target, never shut beyond it, and the handle's progress is
+        at most 1. The door's end stop is at -0.01 rad; :data:`DOOR_BELOW_RAD` is twice
+        that, for the solver's penetration of the stop.
         """
-        return -DOOR_BELOW_RAD / float(self.config.target_angle_rad), 1.0
+        cfg = self.config
+        return -DOOR_BELOW_RAD / float(cfg.target_angle_rad), 1.0 + float(cfg.handle_reward)
+
+    def handle_progress(self, obs) -> float:
+        """Return the handle's angle over ``unlatch_rad`` in [0, 1]; 1 with the door open."""
+        handle, door = float(obs[3]), float(obs[4])
+        if door >= DOOR_OPEN_RAD:
+            return 1.0
+        return min(max(handle / float(self.config.unlatch_rad), 0.0), 1.0)
 
     def success_threshold(self) -> Tuple[str, float]:
         return 'target angle', float(self.config.target_angle_rad)

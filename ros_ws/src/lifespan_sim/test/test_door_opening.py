@@ -114,6 +114,7 @@ def test_the_success_step_counts_the_steps_left_unless_asked_not_to(bonus):
             assert reward == pytest.approx(per_step)
         assert terminated and info['task_success'] and t < env.config.max_episode_steps
         left = 1 + env.config.max_episode_steps - t
-        assert reward == pytest.approx(per_step * (left if bonus else 1))
+        extra = env.config.success_extra                  # 2 by default, added once
+        assert reward == pytest.approx(per_step * (left if bonus else 1) + extra)
     finally:
         env.close()

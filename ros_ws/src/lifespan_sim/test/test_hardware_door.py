@@ -85,7 +85,8 @@ def test_press_then_pull_opens_the_door_with_the_sims_reward(rig):
     assert last.terminated and last.task_success
     door_angle = last.observation[4]
     assert door_angle >= math.radians(30.0)
-    assert last.task_reward == pytest.approx(door_angle / math.radians(30.0) * (1 + 6 - 4))
+    # the sim's rule: the bonus of the steps left, plus success_extra (2 by default)
+    assert last.task_reward == pytest.approx(door_angle / math.radians(30.0) * (1 + 6 - 4) + 2.0)
     assert replies[0].observation[3] > 0.25 and replies[0].observation[4] == 0.0  # pressed
     assert not service.step([0, 0, 0]).success          # the episode is over
     env = SafetyEnvelope()

@@ -70,7 +70,8 @@ def test_a_yank_is_stopped_as_the_arm_stops_it(door):
     assert info['robot_fault'] and info['envelope_stop'].startswith('protective stop')
     assert 'max_tcp_force_n 80.0' in info['envelope_stop']
     assert reward == DoorOpeningTask(door.config).stop_outcome(1).reward
-    assert reward == pytest.approx(6 * -0.02 / math.radians(30) - (1 + 0.02 / math.radians(30)))
+    lo = -0.02 / math.radians(30)           # the door twice its end stop beyond shut
+    assert reward == pytest.approx(6 * lo - (1.0 - lo))      # hi: 1 (no handle_reward)
     with pytest.raises(RuntimeError, match='after the episode ended'):
         door.step(HOOK_PULL)
     # the arm held where it stopped: the rest of the period moved it by little
@@ -129,7 +130,8 @@ def test_a_stopped_execution_returns_less_than_any_completed_one(task, config):
     rules, T = task(config), config.max_episode_steps
     bound = rules.step_reward_bound()
     if task is DoorOpeningTask:     # the door at its end stop (-0.01 rad) or at the target
-        lowest, highest = -0.01 / config.target_angle_rad, 1.0
+        lowest = -0.01 / config.target_angle_rad
+        highest = 1.0 + config.handle_reward        # short of the target, handle pressed
     else:                           # every step at its worst; the best is the goal (0)
         lowest, highest = -bound, 0.0
     worst_completed = T * lowest

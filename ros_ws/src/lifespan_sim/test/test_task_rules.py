@@ -18,6 +18,7 @@ it: lengths and flags kept; Object-Moving observations within 7e-4 and rewards w
 within 2.2e-2.
 """
 
+from dataclasses import replace
 import json
 import pathlib
 
@@ -124,6 +125,7 @@ def test_door_opening_rules_by_hand():
     assert isinstance(task, DoorOpeningTask)
     target = cfg.target_angle_rad
     short = np.array([0, 0, 0, 0.3, 0.5 * target], dtype=np.float32)
+    assert cfg.handle_reward == 0.0 and cfg.unlatch_rad == 0.25
     assert task.outcome(short, 2).reward == pytest.approx(0.5)
     done = np.array([0, 0, 0, 0.3, target + 0.01], dtype=np.float32)
     out = task.outcome(done, 4)
@@ -131,6 +133,16 @@ def test_door_opening_rules_by_hand():
     assert cfg.success_extra == 2.0
     assert out.success and out.reward == pytest.approx((target + 0.01) / target * 3 + 2.0,
                                                        rel=1e-6)
+    # with handle_reward (off by default): its share of the handle's progress
+    task = DoorOpeningTask(replace(cfg, handle_reward=0.5))
+    # half the target, the door open: the handle's progress is 1
+    assert task.outcome(short, 2).reward == pytest.approx(0.5 + 0.5)
+    pressing = np.array([0, 0, 0, 0.1, 0.0], dtype=np.float32)     # shut, 0.1 of 0.25
+    assert task.outcome(pressing, 1).reward == pytest.approx(0.5 * 0.1 / 0.25, rel=1e-6)
+    lifted = np.array([0, 0, 0, -0.01, 0.0], dtype=np.float32)     # against the stop
+    assert task.outcome(lifted, 1).reward == pytest.approx(0.0)
+    assert task.outcome(done, 4).reward == pytest.approx(
+        ((target + 0.01) / target + 0.5) * 3 + 2.0, rel=1e-6)
     assert task.outcome(short, 6).truncated
     assert task.start_problem(np.zeros(5, dtype=np.float32)) == ''
     assert 'not back within' in task.start_problem(short)
@@ -138,7 +150,7 @@ def test_door_opening_rules_by_hand():
 
 def test_door_success_extra_is_added_on_the_success_step_only():
     from lifespan_sim.door_opening import DoorOpeningConfig
-    task = DoorOpeningTask(DoorOpeningConfig(success_extra=6.0))
+    task = DoorOpeningTask(DoorOpeningConfig(success_extra=6.0, handle_reward=0.0))
     target = task.config.target_angle_rad
     done = np.array([0, 0, 0, 0.3, target + 0.01], dtype=np.float32)
     short = np.array([0, 0, 0, 0.3, 0.5 * target], dtype=np.float32)
@@ -147,3 +159,5 @@ def test_door_success_extra_is_added_on_the_success_step_only():
     assert task.outcome(short, 2).reward == pytest.approx(0.5)
     with pytest.raises(ValueError, match='success_extra'):
         DoorOpeningConfig(success_extra=-1.0)
+    with pytest.raises(ValueError, match='handle_reward'):
+        DoorOpeningConfig(handle_reward=-0.5)

@@ -58,9 +58,8 @@ def residual_mm(plane, image, board) -> float:
     return 1e3 * float(max(errors))
 
 
-@command('lifespan-calibrate')
-def main(argv=None) -> int:
-    """Command-line entry (``lifespan-calibrate``)."""
+def build_parser() -> argparse.ArgumentParser:
+    """Return ``lifespan-calibrate``'s options (the table's, and the door's group)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument('--image', help='an image file of the board')
@@ -83,6 +82,13 @@ def main(argv=None) -> int:
     door.add_argument('--door-marker', type=int, default=10)
     door.add_argument('--handle-marker', type=int, default=11)
     door.add_argument('--marker-size-m', type=float, default=0.06)
+    return parser
+
+
+@command('lifespan-calibrate')
+def main(argv=None) -> int:
+    """Command-line entry (``lifespan-calibrate``)."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     if args.door:
         return calibrate_door(args)
