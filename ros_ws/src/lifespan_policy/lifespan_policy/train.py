@@ -205,7 +205,11 @@ def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None
 #: target entropy -3) and a 6-step episode of rewards of order 1, SAC reached 53% success
 #: and fell back to 0% (Tool1, seed 0); with 0.05 it ended at 100% of 30 deterministic
 #: trials on Tool1, seeds 0 and 1 (docs/results/policy_sessions, "Why SAC did not open
-#: the door").
+#: the door"). And four gradient steps per env step (SB3's default: one): under the robot's
+#: safety envelope the door opens only through a full press and a fast pull beside force
+#: stops, and with one step SAC on Tool1 seed 0 learnt to keep still (0 successes in
+#: 2,000 episodes); with four it opened the door in 125 of 250 episodes by episode 500
+#: (docs/results/sim_studies, "The safety envelope").
 TASK_SAC_OPTIONS = {name: dict(rules.sac_options) for name, rules in TASK_RULES.items()}
 
 

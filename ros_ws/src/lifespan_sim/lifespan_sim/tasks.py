@@ -173,7 +173,7 @@ class DoorOpeningTask(Task):
     action_size, observation_size = 3, 5
     measure_name = 'door_angle_rad'
     gamma_b = 0.9
-    sac_options = {'ent_coef': 0.05}
+    sac_options = {'ent_coef': 0.05, 'gradient_steps': 4}
 
     def outcome(self, obs, steps: int) -> Outcome:
         cfg = self.config
