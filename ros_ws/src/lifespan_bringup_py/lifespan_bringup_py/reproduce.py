@@ -148,10 +148,10 @@ def sac_variant(batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR
     return '_'.join(names), tuple(args)
 
 
-def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int = 20_000,
+def paper_grid(seeds: int = 3, om_timesteps: int = 60_000, door_timesteps: int = 20_000,
                door_episodes: int = 2_500, om_tools=OM_TOOLS, om_methods=OM_METHODS,
                door_tools=DOOR_TOOLS, door_methods=DOOR_METHODS,
-               door_env: Tuple[str, ...] = (), om_episodes: Optional[int] = None,
+               door_env: Tuple[str, ...] = (), om_episodes: Optional[int] = 2_500,
                batch_size: int = PAPER_BATCH, learning_rate: float = DEFAULT_LR,
                tau: float = DEFAULT_TAU, om_time_limit: str = 'task',
                target_entropy: Optional[float] = None, arn_mode: str = 'linear',
@@ -161,7 +161,8 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
 
     :param door_env: ``lifespan-train --env`` overrides of the door task (e.g.
         ``success_extra=6``); the door runs' names then carry them (:func:`env_variant`).
-    :param om_episodes: an Object-Moving episode budget (the paper's E) beside the steps;
+    :param om_episodes: the Object-Moving episode budget (the paper's E, 2,500; 0 or None:
+        the steps alone) beside the steps;
         a run stops at whichever comes first.
     :param batch_size: SAC's minibatch of every run; another than the paper's B = 32
         names the runs after it (``_b256``), so they never share a folder with the paper's.
@@ -185,7 +186,7 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 15_000, door_timesteps: int =
     if seeds < 1:
         raise ValueError('seeds must be >= 1, got %d' % seeds)
     om = ('--timesteps', str(om_timesteps))
-    if om_episodes is not None:
+    if om_episodes:
         om += ('--episodes', str(om_episodes))
     door = ('--timesteps', str(door_timesteps), '--episodes', str(door_episodes))
     batch_variant = sac_variant(batch_size, learning_rate, tau, target_entropy=target_entropy)
@@ -534,13 +535,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--out', default='out/reproduce')
     parser.add_argument('--seeds', type=int, default=3)
-    parser.add_argument('--timesteps', type=int, default=15_000,
-                        help='Object-Moving steps per run')
+    parser.add_argument('--timesteps', type=int, default=60_000,
+                        help='Object-Moving steps per run (a cap beside --episodes)')
     parser.add_argument('--door-timesteps', type=int, default=20_000)
     parser.add_argument('--door-episodes', type=int, default=2_500,
                         help="the paper's E (a run stops at whichever comes first)")
-    parser.add_argument('--episodes', type=int, default=None,
-                        help="an Object-Moving episode budget (the paper's E) beside the steps")
+    parser.add_argument('--episodes', type=int, default=2_500,
+                        help="the Object-Moving episode budget (the paper's E; 0: the steps "
+                             'alone)')
     parser.add_argument('--door-env', action='append', default=[], metavar='FIELD=VALUE',
                         help='a door task override for lifespan-train --env (repeatable), '
                              'e.g. success_extra=6; the runs are named after it')
