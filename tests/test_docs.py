@@ -78,6 +78,7 @@ def exists(name: str, doc: pathlib.Path) -> bool:
             return True
     # a module named by its package path inside a package (lifespan_sim/base.py)
     return any((REPO / 'ros_ws' / 'src' / p / name).exists()
+               or (REPO / 'ros_ws' / 'src' / p / p / name).exists()
                for p in ('lifespan_bringup_py', 'lifespan_sim', 'lifespan_fea',
                          'lifespan_policy', 'lifespan_tools'))
 
