@@ -161,9 +161,8 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 60_000, door_timesteps: int =
 
     :param door_env: ``lifespan-train --env`` overrides of the door task (e.g.
         ``success_extra=6``); the door runs' names then carry them (:func:`env_variant`).
-    :param om_episodes: the Object-Moving episode budget (the paper's E, 2,500; 0 or None:
-        the steps alone) beside the steps;
-        a run stops at whichever comes first.
+    :param om_episodes: the Object-Moving episode budget (the paper's E; 0: the steps
+        alone) beside the steps; a run stops at whichever comes first.
     :param batch_size: SAC's minibatch of every run; another than the paper's B = 32
         names the runs after it (``_b256``), so they never share a folder with the paper's.
     :param learning_rate: SAC's Adam step of every run; another than the default names

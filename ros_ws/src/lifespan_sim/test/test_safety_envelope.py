@@ -320,3 +320,24 @@ def test_the_shipped_envelope_file_is_the_default():
     import pathlib
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'safety_envelope.yaml'
     assert SafetyEnvelope.from_yaml(path) == SafetyEnvelope()
+
+
+def test_travel_turns_back_in_legs_within_the_rotation_per_command():
+    """A reset from a tool turned 0.9 rad about its axis: two legs of 0.45 rad, not one."""
+    start = np.concatenate([[0.3, 0.0, 0.3], turned(DOWN, [0, 0, 1.0], 0.9)])
+    fake = FakeUr(pose=tuple(start), real_time_factor=0.0)
+    env = SafetyEnvelope().around(DOWN)
+    a = UrArm(fake.control(), fake.receive(), env, clock=fake.clock)
+    target = np.array((0.35, 0.05, 0.3) + DOWN)
+    with pytest.raises(EnvelopeError, match='max_rotation_rad'):
+        a.move_to(target, 2.0)                           # one command: refused
+    assert not fake.moves()
+    a.travel(target)
+    moves = fake.moves()
+    assert len(moves) == 2
+    poses = [start] + moves
+    for before, after in zip(poses, poses[1:]):
+        assert rotation_angle(before[3:], after[3:]) <= env.max_rotation_rad
+    assert moves[-1] == pytest.approx(target)
+    assert rotation_angle(moves[0][3:], turned(DOWN, [0, 0, 1.0], 0.45)) < 1e-6
+    assert moves[0][:3] == pytest.approx([0.325, 0.025, 0.3])

@@ -271,15 +271,35 @@ class UrArm:
                                   rotation_angle(pose[3:], target[3:])), motion)
 
     def travel(self, target) -> Motion:
-        """Move to ``target`` at 80% of the envelope's speeds (reset legs); see move_to."""
+        """
+        Move to ``target`` at 80% of the envelope's speeds (reset legs); see move_to.
+
+        A turn larger than the envelope's ``max_rotation_rad`` per command (a policy may
+        leave the tool turned by up to ``max_yaw_rad``) goes in equal legs, each at most
+        90% of it: position interpolated linearly, rotation along the shortest arc.
+        Returns the last leg's motion.
+        """
+        from scipy.spatial.transform import Rotation, Slerp
         with self.lock:
             pose, _ = self.state()
         env = self.envelope
-        distance = float(np.linalg.norm(np.asarray(target[:3], float) - pose[:3]))
-        angle = rotation_angle(pose[3:], np.asarray(target[3:], float))
-        return self.move_to(target, max(env.min_move_duration_s,
-                                        1.25 * distance / env.max_tcp_speed_m_s,
-                                        1.25 * angle / env.max_tcp_turn_rad_s))
+        target = np.asarray(target, dtype=float)
+        angle = rotation_angle(pose[3:], target[3:])
+        legs = max(1, int(np.ceil(angle / (0.9 * env.max_rotation_rad))))
+        turn = Slerp([0.0, 1.0], Rotation.from_rotvec([pose[3:], target[3:]]))
+        start, motion = np.asarray(pose[:3], dtype=float), None
+        for k in range(1, legs + 1):
+            f = k / legs
+            leg = np.concatenate([start + f * (target[:3] - start),
+                                  turn([f]).as_rotvec()[0]]) if k < legs else target
+            with self.lock:
+                here, _ = self.state()
+            distance = float(np.linalg.norm(leg[:3] - here[:3]))
+            turned = rotation_angle(here[3:], leg[3:])
+            motion = self.move_to(leg, max(env.min_move_duration_s,
+                                           1.25 * distance / env.max_tcp_speed_m_s,
+                                           1.25 * turned / env.max_tcp_turn_rad_s))
+        return motion
 
     def _check_force(self, wrench, motion: Motion) -> None:
         why = self.envelope.check_force(wrench)
