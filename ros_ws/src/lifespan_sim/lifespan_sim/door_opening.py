@@ -52,7 +52,7 @@ from typing import Optional, Tuple
 
 import gymnasium as gym
 from lifespan_sim.base import check_ranges, draw, TaskConfig, ToolTaskEnv
-from lifespan_sim.tasks import DoorOpeningTask
+from lifespan_sim.tasks import DOOR_OPEN_RAD, DoorOpeningTask
 import numpy as np
 
 # Tool axes in the world at rotation 0 (columns): x = -world z, y = world y, z = world x.
@@ -267,7 +267,7 @@ class DoorOpeningEnv(ToolTaskEnv):
         latched = self._latched
         if handle >= cfg.unlatch_rad:
             latched = False
-        elif door < 0.005:
+        elif door < DOOR_OPEN_RAD:
             latched = True
         if latched != self._latched:
             self._set_latch(latched)
@@ -277,7 +277,7 @@ class DoorOpeningEnv(ToolTaskEnv):
     def _set_latch(self, latched: bool) -> None:
         """Latched, the door's end stop is at 0.3 deg open (the bolt in the strike)."""
         self._latched = latched
-        upper = 0.005 if latched else math.pi / 2
+        upper = DOOR_OPEN_RAD if latched else math.pi / 2
         self.client.changeDynamics(self.door, 0, jointLowerLimit=-0.01, jointUpperLimit=upper)
 
     # -- gymnasium API ------------------------------------------------------------------
