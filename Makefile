@@ -31,7 +31,7 @@ reproduce: setup
 	@env/ros2-run lifespan_bringup_py lifespan-reproduce $(ARGS)
 
 bench: setup
-	@$(RUN) bash scripts/bench.sh
+	@$(RUN) bash scripts/bench/bench.sh
 
 clean:
 	rm -rf ros_ws/build ros_ws/install ros_ws/log .venv

@@ -127,3 +127,79 @@ def test_no_function_grows_past_60_lines():
     assert not new, 'functions over %d lines: %s' % (MAX_LINES, new)
     assert not grown, 'known long functions that grew: %s' % grown
     assert not gone, 'now at most %d lines, take them off KNOWN_LONG: %s' % (MAX_LINES, gone)
+
+
+def module_graph(roots):
+    """
+    Return {module: the project modules it imports} over the packages under ``roots``.
+
+    ``roots``: (package directory, package name) pairs. An import inside a function counts;
+    ``from a import b`` imports ``a.b`` when that is a module. The import of a package's
+    own ``__init__`` by its modules (Python's, implicit) is not an edge.
+    """
+    files = {}
+    for root, package in roots:
+        for path in sorted(root.rglob('*.py')):
+            parts = (package,) + path.relative_to(root).with_suffix('').parts
+            files['.'.join(parts[:-1] if parts[-1] == '__init__' else parts)] = path
+    graph = {}
+    for name, path in files.items():
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names if a.name in files)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                deps.update({node.module} & set(files))
+                deps.update(m for m in ('%s.%s' % (node.module, a.name) for a in node.names)
+                            if m in files)
+        graph[name] = deps - {name}
+    return graph
+
+
+def cycles(graph):
+    """Return the import cycles of a module graph: its strongly connected components > 1."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_import_cycle_among_the_packages_modules():
+    roots = [(SRC / p / p, p) for p in PROJECT if (SRC / p / p).is_dir()]
+    graph = module_graph(roots)
+    assert 'lifespan_sim.tasks' in graph and len(graph) > 50
+    assert not cycles(graph), 'import cycles: %s' % cycles(graph)
+
+
+def test_the_cycle_check_finds_a_cycle_through_a_function(tmp_path):
+    pkg = tmp_path / 'toy'
+    pkg.mkdir()
+    (pkg / '__init__.py').write_text('')
+    (pkg / 'a.py').write_text('from toy import b\n')
+    (pkg / 'b.py').write_text('def f():\n    from toy.c import g\n')
+    (pkg / 'c.py').write_text('import toy.a\n')
+    (pkg / 'd.py').write_text('from toy import a\n')
+    assert cycles(module_graph([(pkg, 'toy')])) == [['toy.a', 'toy.b', 'toy.c']]

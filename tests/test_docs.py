@@ -20,7 +20,7 @@ import re
 from project_paths import ROOT as REPO
 import pytest
 
-DOCS = sorted([REPO / 'README.md', REPO / 'CHANGELOG.md']
+DOCS = sorted([REPO / 'README.md', REPO / 'CHANGELOG.md', REPO / 'scripts' / 'README.md']
               + list((REPO / 'docs').rglob('*.md'))
               + list((REPO / 'ros_ws' / 'src').glob('*/README.md')))
 LINK = re.compile(r'\[[^\]]*\]\(([^)\s]+)\)')
@@ -150,3 +150,16 @@ def test_the_docs_are_read():
     assert len(DOCS) >= 10 and REPO / 'README.md' in DOCS
     assert {'demo', 'test', 'setup'} <= make_targets()
     assert console_scripts().get('lifespan-train') == 'lifespan_policy'
+
+
+def test_every_script_is_named_by_a_doc_or_a_make_target():
+    """scripts/ holds no orphan: each file is named by a doc, the Makefile or a script."""
+    scripts = sorted(p for p in (REPO / 'scripts').rglob('*')
+                     if p.is_file() and p.suffix in ('.py', '.sh'))
+    assert len(scripts) > 20
+    sources = [(d, d.read_text()) for d in DOCS + [REPO / 'Makefile']]
+    sources += [(p, p.read_text()) for p in scripts]
+    orphans = [str(p.relative_to(REPO)) for p in scripts
+               if not any(str(p.relative_to(REPO)) in text
+                          for source, text in sources if source != p)]
+    assert not orphans, 'scripts no doc or make target names: %s' % orphans

@@ -89,7 +89,7 @@ def test_unknown_task_and_gui_without_display_stop_the_node(ros_context, monkeyp
     monkeypatch.delenv('DISPLAY', raising=False)
     with pytest.raises(ValueError, match='display'):
         SimNode(context=ros_context, parameter_overrides=[Parameter('gui', value=True)])
-    with pytest.raises(ValueError, match='unknown task'):
+    with pytest.raises(ValueError, match='task must be one of'):
         SimNode(context=ros_context, parameter_overrides=[Parameter('task', value='juggle')])
 
 

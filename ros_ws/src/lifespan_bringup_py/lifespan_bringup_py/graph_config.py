@@ -176,15 +176,15 @@ class GraphConfig:
                 if isinstance(value, str) and value and not pathlib.Path(value).is_file():
                     raise ConfigError('%s: nodes.%s.%s: no file %s' % (where, kind, name,
                                                                        value))
-        from lifespan_sim.tasks import TASKS
+        from lifespan_sim.tasks import task_names
         for kind, params in list(self.nodes.items()) + [('(top level)', self.shared)]:
             tool, task = params.get('tool'), params.get('task')
             if isinstance(tool, str) and tool.endswith(('.yaml', '.yml')) and \
                     not pathlib.Path(tool).is_file():
                 raise ConfigError('%s: nodes.%s.tool: no tool file %s' % (where, kind, tool))
-            if task is not None and task not in TASKS:
+            if task is not None and task not in task_names():
                 raise ConfigError('%s: nodes.%s.task: %r is not a task (one of %s)'
-                                  % (where, kind, task, tuple(TASKS)))
+                                  % (where, kind, task, task_names()))
 
     def parameters(self, kind: str, declared) -> dict:
         """Return ``kind``'s parameters with the shared ones it ``declared`` filled in."""

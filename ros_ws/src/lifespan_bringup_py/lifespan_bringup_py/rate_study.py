@@ -5,7 +5,7 @@ Tool1's scripted strategies of both tasks run at several physics rates (same con
 period, seed 0); the one-episode RUL is computed from the raw substep loads and from
 loads averaged over windows (``ToolTaskEnv.load_history(window_s)``). A RUL that moves
 with the physics rate measures the contact solver, not the episode (docs/results/sim_studies, "The
-physics rate moves the RUL"). ``scripts/sim_rate_study.py`` prints the table.
+physics rate moves the RUL"). ``scripts/studies/sim/sim_rate_study.py`` prints the table.
 """
 
 from typing import Dict, List, Sequence

@@ -58,9 +58,13 @@ PAPER_BATCH = TrainConfig.batch_size
 DEFAULT_LR, DEFAULT_TAU = TrainConfig.learning_rate, TrainConfig.tau
 #: the methods whose life reward ARN normalises (TrainConfig.arn_mode applies to them)
 ARN_METHODS = ('ours', 'torque')
-#: the paper's figures (Q1-Q4): improvement of ours over baseline in mean RUL
-PAPER = {'object_moving': '1.33-8.01x across Tools 1-4',
-         ('door_opening', 'tool1'): 4.61, ('door_opening', 'tool2'): 6.49}
+
+
+def paper_factor(task: str, tool: str = '*'):
+    """Return the paper's ours/baseline factor in mean RUL (Q1, Q4) from the task's spec."""
+    from lifespan_sim.tasks import task_entry
+    paper = task_entry(task).paper
+    return paper[tool] if tool in paper else paper['*']
 
 
 @dataclasses.dataclass(frozen=True)
@@ -478,7 +482,7 @@ def paper_markdown(runs: Dict) -> str:
              '*comparable* only on a seed where both methods reach %.0f%% success; the '
              'other seeds are shown apart with their success (ours / the other), since '
              'there the factor measures which method converged.' % (100 * CONVERGED), '',
-             '## Q1: Object-Moving, ours against baseline (paper: %s)' % PAPER[om], '',
+             '## Q1: Object-Moving, ours against baseline (paper: %s)' % paper_factor(om), '',
              '| tool | comparable | not comparable | all seeds | the same, successful '
              'trials only | success ours | success baseline |',
              '|---|---|---|---|---|---|---|']
@@ -512,7 +516,7 @@ def paper_markdown(runs: Dict) -> str:
     for tool in DOOR_TOOLS:
         split = comparable_factor(runs, 'door_opening', tool, 'ours')
         lines.append('| %s | %.2f× | %s | %s | %s | %s | %s | %s |' % (
-            tool, PAPER[('door_opening', tool)], _comparable(split), _apart(split),
+            tool, paper_factor('door_opening', tool), _comparable(split), _apart(split),
             _x(paired_factor(runs, 'door_opening', tool, 'ours')),
             _x(paired_factor(runs, 'door_opening', tool, 'ours', life=True)),
             _success(runs, 'door_opening', tool, 'ours'),

@@ -15,8 +15,9 @@ import time
 
 from lifespan_interfaces.srv import EstimateRul, ResetEpisode, StepEpisode
 from lifespan_policy.graph_env import GraphTaskEnv, StepResult, TransportError
-from lifespan_policy.train import TASK_MEASURES, TASKS, TrainConfig
+from lifespan_policy.train import task_measure_function, TrainConfig
 from lifespan_policy.wrappers import LifespanInfo
+from lifespan_sim.tasks import task_names
 from lifespan_tools.guard import call
 from lifespan_tools.messages import get_history, set_history
 from lifespan_tools.shutdown import exit_deadline, spin_until_shutdown
@@ -152,12 +153,12 @@ class RosTransport:
 
 def graph_env(node: Node, p: dict, estimator=True, log=None):
     """Return ``LifespanInfo(GraphTaskEnv)`` over the services, and its transport."""
-    if p['task'] not in TASKS:
-        raise ValueError('task must be one of %s, got %r' % (TASKS, p['task']))
+    if p['task'] not in task_names():
+        raise ValueError('task must be one of %s, got %r' % (task_names(), p['task']))
     transport = RosTransport(node, p)
     env = LifespanInfo(GraphTaskEnv(p['task'], transport),
                        transport.estimate_rul if estimator else None, log,
-                       measure=TASK_MEASURES[p['task']][1])
+                       measure=task_measure_function(p['task']))
     return env, transport
 
 

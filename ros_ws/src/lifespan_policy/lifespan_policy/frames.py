@@ -17,12 +17,6 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402, I100 - after selecting the backend
 import numpy as np  # noqa: E402
 
-#: a camera close to the tool and the object (eye, target), Object-Moving; Door-Opening
-#: keeps its env's own camera
-OBJECT_CAMERA = ((0.34, 0.52, 0.40), (0.44, 0.0, 0.04))
-#: task -> the camera of its contact frame (a task not named keeps its env's own)
-CAMERAS = {'object_moving': OBJECT_CAMERA}
-
 
 def _peak(history) -> float:
     if not len(history.force):
@@ -38,15 +32,14 @@ def contact_frame(run_dir, path, seed: int = 10_000, title: str = '') -> dict:
     """
     from lifespan_policy import checkpoint
     from lifespan_policy.train import TrainConfig
-    from lifespan_sim.tasks import make_task_env
+    from lifespan_sim.tasks import make_task_env, task_entry
     from lifespan_tools.tool import load_tool
     run_dir = pathlib.Path(run_dir)
     sac, state = checkpoint.load_policy(run_dir / 'checkpoint.zip')
     config = TrainConfig(**state['config'])
     env = make_task_env(config.task, render_mode='rgb_array', tool=config.tool,
                         **config.env_overrides)
-    if config.task in CAMERAS:
-        env.camera = CAMERAS[config.task]
+    env.camera = task_entry(config.task).camera or env.camera    # None: the env's own
     env.image_size = (480, 360)
     try:
         obs, _ = env.reset(seed=seed)

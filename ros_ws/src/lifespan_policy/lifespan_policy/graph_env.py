@@ -28,13 +28,15 @@ from dataclasses import dataclass
 from typing import Optional
 
 import gymnasium as gym
-from lifespan_sim.tasks import TASK_RULES
+from lifespan_sim.tasks import task_names, task_rules
 from lifespan_tools.history import LoadHistory
 import numpy as np
 
-#: task: (observation size, action size), from the tasks' rules (lifespan_sim.tasks).
-SPACES = {name: (rules.observation_size, rules.action_size)
-          for name, rules in TASK_RULES.items()}
+
+def spaces(task: str):
+    """Return (observation size, action size) of a registered task (its rules)."""
+    rules = task_rules(task)
+    return rules.observation_size, rules.action_size
 
 
 class TransportError(RuntimeError):
@@ -70,16 +72,16 @@ class GraphTaskEnv(gym.Env):
     """
     A task env whose steps are service calls (see the module docstring).
 
-    :param task: ``'object_moving'`` or ``'door_opening'`` (sets the spaces).
+    :param task: a registered task (lifespan_sim.tasks; it sets the spaces).
     :param transport: carries ``reset`` / ``step`` (and ``estimate_rul``).
     """
 
     metadata = {'render_modes': []}
 
     def __init__(self, task: str, transport):
-        if task not in SPACES:
-            raise ValueError('task must be one of %s, got %r' % (tuple(SPACES), task))
-        n_obs, n_act = SPACES[task]
+        if task not in task_names():
+            raise ValueError('task must be one of %s, got %r' % (task_names(), task))
+        n_obs, n_act = spaces(task)
         self.task = task
         self.transport = transport
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(n_obs,),

@@ -22,7 +22,8 @@ import time
 from lifespan_policy import checkpoint
 from lifespan_policy.client_node import declare, graph_env, GRAPH_PARAMETERS, run_node
 from lifespan_policy.evaluate import run_episodes, summarize
-from lifespan_policy.graph_env import SPACES
+from lifespan_policy.graph_env import spaces
+from lifespan_sim.tasks import task_names
 from lifespan_tools.atomic import atomic_write
 from rclpy.node import Node
 
@@ -62,13 +63,13 @@ class PolicyNode(Node):
                     raise ValueError('%s: no run config in the checkpoint; set the %s '
                                      'parameter' % (p['checkpoint'], key))
                 p[key] = config[key]
-        if p['task'] not in SPACES:
-            raise ValueError('task must be one of %s, got %r' % (tuple(SPACES), p['task']))
+        if p['task'] not in task_names():
+            raise ValueError('task must be one of %s, got %r' % (task_names(), p['task']))
         shapes = (self.sac.observation_space.shape[0], self.sac.action_space.shape[0])
-        if shapes != SPACES[p['task']]:
+        if shapes != spaces(p['task']):
             raise ValueError('%s takes %d observations and gives %d actions; task %s has '
                              '%d and %d' % ((p['checkpoint'],) + shapes + (p['task'],)
-                                            + SPACES[p['task']]))
+                                            + spaces(p['task'])))
         self.env, self.transport = graph_env(self, p, estimator=False,
                                              log=self.get_logger().warning)
 

@@ -44,8 +44,12 @@ FIGURES = ('success_rate', 'rul_mean', 'rul_median', 'rul_geomean', 'task_measur
 #: The factors against the baseline: on the paper's mean RUL (and its median, geometric
 #: mean) and on the tool's life under repeated use, L (lifespan_policy.tool_life).
 RATIOS = ('rul_mean', 'rul_median', 'rul_geomean', 'life_executions')
-MEASURE = {'object_moving': 'final object-goal distance (m)',
-           'door_opening': 'final door angle (rad)'}
+
+
+def measure_label(task: str) -> str:
+    """Return the report's label of a task's measure (its TaskSpec), with its unit."""
+    from lifespan_sim.tasks import task_entry
+    return task_entry(task).measure_label
 
 
 def label(config: Dict) -> str:
@@ -133,7 +137,7 @@ def markdown(table: Dict) -> str:
                   '| method | seeds | success | RUL mean | RUL median | RUL geo. mean | '
                   'life L (executions) | %s | '
                   'refused | broke in one | peak force, median (N) | over the force limit '
-                  '| envelope stops |' % MEASURE[task],
+                  '| envelope stops |' % measure_label(task),
                   '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
         for method, m in entry['methods'].items():
             lines.append('| %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |' % (
@@ -271,7 +275,7 @@ def plot_outcomes(evals: List[Dict], path: pathlib.Path) -> None:
     ax_m.boxplot(values, showmeans=True)
     ax_m.set_xticks(range(1, len(evals) + 1))
     ax_m.set_xticklabels(names)
-    ax_m.set_ylabel(MEASURE[task])
+    ax_m.set_ylabel(measure_label(task))
     from lifespan_sim.tasks import make_task
     what, threshold = make_task(task)[0].success_threshold()
     ax_m.axhline(threshold, color='grey', ls='--', lw=0.8, label='%s (default)' % what)

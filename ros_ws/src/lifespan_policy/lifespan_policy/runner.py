@@ -19,8 +19,9 @@ from typing import List
 
 from lifespan_policy import checkpoint
 from lifespan_policy.arn import MODES as ARN_MODES
-from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METHODS, TASKS,
+from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METHODS,
                                    TIME_LIMITS, TrainConfig)
+from lifespan_sim.tasks import task_names
 from lifespan_tools.atomic import atomic_write
 from lifespan_tools.cli import command
 
@@ -136,7 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     d = TrainConfig()
     parser.add_argument('--method', choices=METHODS, default=d.method)
-    parser.add_argument('--task', choices=TASKS, default=d.task)
+    parser.add_argument('--task', choices=task_names(), default=d.task)
     parser.add_argument('--tool', default=d.tool)
     parser.add_argument('--seed', type=int, default=d.seed)
     parser.add_argument('--timesteps', type=int, default=DEFAULT_TIMESTEPS)

@@ -24,22 +24,23 @@ from lifespan_fea.damage import RUL_CAP
 from lifespan_policy.arn import ArnConfig
 from lifespan_policy.buffer import LifespanReplayBuffer
 from lifespan_policy.wrappers import ElapsedTime, LifespanInfo
-from lifespan_sim.tasks import TASK_RULES
+from lifespan_sim.tasks import task_names, task_rules
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 METHODS = ('ours', 'baseline', 'static', 'torque', 'ours_damage')
-#: The registered tasks (lifespan_sim.tasks, the one registry).
-TASKS = tuple(TASK_RULES)
 #: The task measure of an observation (name, function): the object-goal distance (m) for
 #: Object-Moving, the door angle (rad) for Door-Opening; from each task's rules.
-TASK_MEASURES = {name: (rules.measure_name, rules.measure)
-                 for name, rules in TASK_RULES.items()}
+
+
+def task_measure_function(task: str):
+    """Return the task measure of a registered task: a function of an observation."""
+    return task_rules(task).measure
 
 
 def task_measure(task: str, obs) -> float:
-    """Return the task measure of an observation (see :data:`TASK_MEASURES`)."""
-    return TASK_MEASURES[task][1](np.asarray(obs, dtype=float))
+    """Return the task measure of an observation (see :func:`task_measure_function`)."""
+    return task_measure_function(task)(np.asarray(obs, dtype=float))
 
 
 #: ``lifespan-train --time-limit`` and learner_node's ``time_limit``: how the critic treats
@@ -53,7 +54,7 @@ class TrainConfig:
     One training run (paper's table: B = 32, gamma = 0.99, gamma_b 0.95 / Door 0.9).
 
     :param method: one of :data:`METHODS`.
-    :param task: ``'object_moving'`` or ``'door_opening'``.
+    :param task: a registered task (lifespan_sim.tasks: object_moving, door_opening).
     :param tool: built-in tool id.
     :param seed: seeds SAC, the env's resets and torch.
     :param gamma_b: credit-assignment decay; None = the paper's for the task.
@@ -107,8 +108,8 @@ class TrainConfig:
         if self.method == 'ours_damage' and self.arn_mode != 'linear':
             raise ValueError("ours_damage's bounds are linear (a log form would saturate "
                              'what a breaking execution costs), got arn_mode %r' % self.arn_mode)
-        if self.task not in TASKS:
-            raise ValueError('task must be one of %s, got %r' % (TASKS, self.task))
+        if self.task not in task_names():
+            raise ValueError('task must be one of %s, got %r' % (task_names(), self.task))
         for name in ('batch_size', 'buffer_size'):
             if int(getattr(self, name)) < 1:
                 raise ValueError('%s must be >= 1, got %r' % (name, getattr(self, name)))
@@ -124,7 +125,7 @@ class TrainConfig:
         import dataclasses
         from lifespan_sim.tasks import task_entry
         from lifespan_tools.tool import load_tool
-        cls = task_entry(self.task).config
+        cls = task_entry(self.task).config_class()
         unknown = set(self.env_overrides) - {f.name for f in dataclasses.fields(cls)}
         if unknown:
             raise ValueError('env_overrides %s are not fields of %s'
@@ -159,14 +160,14 @@ class TrainConfig:
         """
         if self.bootstrap_time_limit is not None:
             return bool(self.bootstrap_time_limit)
-        return bool(TASK_RULES[self.task].time_limit_bootstrap)
+        return bool(task_rules(self.task).time_limit_bootstrap)
 
     @property
     def decay(self) -> float:
         """Return gamma_b: as given, else 0.95 (Object-Moving) or 0.9 (Door-Opening)."""
         if self.gamma_b is not None:
             return float(self.gamma_b)
-        return float(TASK_RULES[self.task].gamma_b)
+        return float(task_rules(self.task).gamma_b)
 
 
 def buffer_kwargs(config: TrainConfig) -> Dict:
@@ -193,7 +194,7 @@ def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None
     """Build the wrapped task env of a run."""
     from lifespan_sim.tasks import make_task_env
     env = make_task_env(config.task, tool=config.tool, **config.env_overrides)
-    measure = TASK_MEASURES[config.task][1]
+    measure = task_measure_function(config.task)
     if config.observe_time:          # inside LifespanInfo, which the checkpoint's state reads
         env = ElapsedTime(env, env.unwrapped.config.max_episode_steps)
         return LifespanInfo(env, estimator, log, measure=lambda obs: measure(obs[:-1]))
@@ -210,7 +211,6 @@ def make_env(config: TrainConfig, estimator: Optional[Callable] = None, log=None
 #: stops, and with one step SAC on Tool1 seed 0 learnt to keep still (0 successes in
 #: 2,000 episodes); with four it opened the door in 125 of 250 episodes by episode 500
 #: (docs/results/sim_studies, "The safety envelope").
-TASK_SAC_OPTIONS = {name: dict(rules.sac_options) for name, rules in TASK_RULES.items()}
 
 
 def make_sac(config: TrainConfig, env):
@@ -223,7 +223,7 @@ def make_sac(config: TrainConfig, env):
                                  else float(config.target_entropy)),
               'seed': config.seed, 'replay_buffer_class': LifespanReplayBuffer,
               'replay_buffer_kwargs': buffer_kwargs(config), 'verbose': 0}
-    kwargs.update(TASK_SAC_OPTIONS.get(config.task, {}))
+    kwargs.update(task_rules(config.task).sac_options)
     kwargs.update(config.sac_kwargs)
     return SAC('MlpPolicy', env, **kwargs)
 

@@ -2,7 +2,7 @@
 
 import math
 
-from lifespan_policy.graph_env import GraphTaskEnv, SPACES, StepResult, TransportError
+from lifespan_policy.graph_env import GraphTaskEnv, spaces, StepResult, TransportError
 from lifespan_policy.wrappers import LifespanInfo
 from lifespan_sim.door_opening import DoorOpeningEnv
 from lifespan_sim.object_moving import ObjectMovingEnv
@@ -36,7 +36,7 @@ def test_the_spaces_are_the_in_process_envs(task, cls):
         graph = GraphTaskEnv(task, EnvTransport(env))
         assert graph.observation_space == env.observation_space
         assert graph.action_space == env.action_space
-        assert SPACES[task] == (env.observation_space.shape[0], env.action_space.shape[0])
+        assert spaces(task) == (env.observation_space.shape[0], env.action_space.shape[0])
     finally:
         env.close()
 

@@ -359,7 +359,7 @@ class ToolTaskEnv(gym.Env):
         if self.last_stop is not None:
             info['envelope_stop'] = self.last_stop.reason
             info['robot_fault'] = self.last_stop.force
-            out = self.task.stop_outcome(self._steps)
+            out = self.task.stop_outcome(obs, self._steps)
         stopped = self.last_stop is not None
         self._done = out.success or out.truncated or stopped
         info['task_success'] = out.success

@@ -10,7 +10,7 @@ A task where what happens along the plate normal is the solver's choice, not phy
 records its contacts without it (``out_of_plane_as_solved=False``: Object-Moving, which
 pushes with the plate's edge). Two things are then left out: the friction's component along
 the tool frame's z (the object's vertical chatter in the solver drives Coulomb friction
-along it; see ``scripts/vertical_friction.py``), and the contact's height across the
+along it; see ``scripts/studies/sim/vertical_friction.py``), and the contact's height across the
 plate's thickness (an edge pressed over its thickness has its resultant on the mid-plane;
 where the solver puts its contact points across it does not converge with the physics
 rate: ``docs/fea/convergence_plate.md``), so the points go to z = 0. The normal force is

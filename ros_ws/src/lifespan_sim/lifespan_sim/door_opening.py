@@ -332,10 +332,3 @@ class DoorOpeningEnv(ToolTaskEnv):
         angle = (angle + math.pi) % (2 * math.pi) - math.pi
         handle, door = self.angles()
         return np.array([angle, pos[1], pos[2], handle, door], dtype=np.float32)
-
-
-def make_env(render_mode: Optional[str] = None, **kwargs) -> DoorOpeningEnv:
-    """Entry point of ``lifespan/DoorOpening-v0``: keyword arguments set the config."""
-    if isinstance(kwargs.get('randomization'), dict):
-        kwargs['randomization'] = DoorRandomization(**kwargs['randomization'])
-    return DoorOpeningEnv(DoorOpeningConfig(**kwargs), render_mode=render_mode)

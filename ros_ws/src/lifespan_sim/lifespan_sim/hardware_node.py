@@ -38,15 +38,16 @@ On shutdown (SIGINT/SIGTERM) the arm is stopped in ``finally`` (``servoStop``,
 import os
 import sys
 
-from geometry_msgs.msg import Point, PoseStamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.hardware.arm import RobotFault, UrArm
 from lifespan_sim.hardware.envelope import SafetyEnvelope, shipped_envelope
-from lifespan_sim.hardware.tasks import HARDWARE_TASKS
 from lifespan_sim.sim_node import fill_step_response
+from lifespan_sim.tasks import task_entry, task_names
 from lifespan_sim.ur5e import JOINTS
 from lifespan_tools import discovery
 from lifespan_tools.guard import CallbackGuard
+from lifespan_tools.messages import state_message, STATE_TYPES
 from lifespan_tools.shutdown import exit_deadline, serve
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
@@ -55,30 +56,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-TASKS = tuple(HARDWARE_TASKS)
 
-
-def object_pose(service, obs, stamp) -> PoseStamped:
-    """Object-Moving's state message: the object's position on the table (frame base)."""
-    goal = service.goal
-    pose = PoseStamped()
-    pose.header.stamp, pose.header.frame_id = stamp, 'base'
-    pose.pose.position = Point(x=float(obs[2] + goal[0]), y=float(obs[3] + goal[1]), z=0.0)
-    pose.pose.orientation.w = 1.0
-    return pose
-
-
-def door_state(service, obs, stamp) -> JointState:
-    """Door-Opening's state message: the hinge and handle angles."""
-    state = JointState(name=['door_hinge', 'door_handle'],
-                       position=[float(obs[4]), float(obs[3])])
-    state.header.stamp, state.header.frame_id = stamp, 'base'
-    return state
-
-
-#: task -> (state message type, topic, builder): what ~/object_pose or ~/door_state sends.
-STATE_TOPICS = {'object_moving': (PoseStamped, '~/object_pose', object_pose),
-                'door_opening': (JointState, '~/door_state', door_state)}
+def hardware_tasks():
+    """Return the registered tasks that have a robot side (TaskSpec.hardware)."""
+    return tuple(n for n in task_names() if task_entry(n).hardware is not None)
 
 
 class HardwareNode(Node):
@@ -88,7 +69,7 @@ class HardwareNode(Node):
         super().__init__('hardware_node', **kwargs)
         ro = {'read_only': True}
         for name, default, text in (
-                ('task', 'object_moving', 'object_moving | door_opening'),
+                ('task', 'object_moving', ' | '.join(hardware_tasks())),
                 ('tool', 'tool1', 'the mounted tool (door_opening: its ready pose in the sim)'),
                 ('robot_ip', '', 'the UR controller address'),
                 ('fake_robot', False, 'dry run: ur_rtde fake and a synthetic camera'),
@@ -106,10 +87,12 @@ class HardwareNode(Node):
          self.get_logger().info)(exposure)
         p = {n: self.get_parameter(n).value for n in (
             'task', 'tool', 'robot_ip', 'fake_robot', 'envelope_file', 'calibration_file')}
-        if p['task'] not in TASKS:
-            raise ValueError('task must be one of %s, got %r' % (TASKS, p['task']))
+        on_robot = hardware_tasks()
+        if p['task'] not in on_robot:
+            raise ValueError('task must be one of %s, got %r' % (on_robot, p['task']))
         self.task = p['task']
-        self.hw = HARDWARE_TASKS[self.task]
+        self._state = task_entry(self.task).state
+        self.hw = task_entry(self.task).hardware_side()
         envelope = SafetyEnvelope.from_yaml(p['envelope_file'] or shipped_envelope())
         self.why, self.service = '', None
         if p['fake_robot']:
@@ -133,8 +116,8 @@ class HardwareNode(Node):
         self.guard = CallbackGuard(self.get_logger())
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
         self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
-        state_type, topic, self._state_msg = STATE_TOPICS[self.task]
-        self.state_pub = self.create_publisher(state_type, topic, 10)
+        self.state_pub = self.create_publisher(STATE_TYPES[self._state.kind],
+                                               self._state.topic, 10)
         self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
         self.create_service(Trigger, '~/clear_fault', self.guard.service(self._on_clear))
@@ -193,7 +176,9 @@ class HardwareNode(Node):
             js = JointState(name=list(JOINTS), position=[float(v) for v in q])
             js.header.stamp = stamp
             self.joint_pub.publish(js)
-        self.state_pub.publish(self._state_msg(self.service, reply.observation, stamp))
+        self.state_pub.publish(state_message(
+            self._state.kind, self._state.names, self.service.task.state(reply.observation),
+            'base', stamp))
         return response
 
     def destroy_node(self):

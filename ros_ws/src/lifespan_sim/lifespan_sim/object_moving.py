@@ -178,10 +178,3 @@ class ObjectMovingEnv(ToolTaskEnv):
     def _obs(self) -> np.ndarray:
         obj = self.object_xy()
         return np.concatenate([self.ee_xy() - obj, obj - self.goal]).astype(np.float32)
-
-
-def make_env(render_mode: Optional[str] = None, **kwargs) -> ObjectMovingEnv:
-    """Entry point of ``lifespan/ObjectMoving-v0``: keyword arguments set the config."""
-    if isinstance(kwargs.get('randomization'), dict):
-        kwargs['randomization'] = Randomization(**kwargs['randomization'])
-    return ObjectMovingEnv(ObjectMovingConfig(**kwargs), render_mode=render_mode)

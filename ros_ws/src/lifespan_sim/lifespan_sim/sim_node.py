@@ -12,14 +12,14 @@ object pose (``~/object_pose``, Object-Moving) or the door and handle angles
 import dataclasses
 import os
 
-from geometry_msgs.msg import Point, PoseStamped, Vector3, Wrench, WrenchStamped
+from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from lifespan_interfaces.msg import LoadSamples
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.sim_service import SimService
-from lifespan_sim.tasks import task_entry, TASK_RULES
+from lifespan_sim.tasks import task_entry, task_names
 from lifespan_sim.ur5e import JOINTS
 from lifespan_tools.guard import CallbackGuard
-from lifespan_tools.messages import history_to_msgs, set_history
+from lifespan_tools.messages import history_to_msgs, set_history, state_message, STATE_TYPES
 from lifespan_tools.shutdown import exit_deadline, serve
 from lifespan_tools.tool import load_tool
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -27,31 +27,6 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-
-#: The registered tasks (lifespan_sim.tasks).
-TASKS = tuple(TASK_RULES)
-
-
-def object_pose(env) -> PoseStamped:
-    """Object-Moving's state message: the object's pose (frame world)."""
-    state = PoseStamped()
-    state.header.frame_id = 'world'
-    x, y = env.object_xy()
-    state.pose.position = Point(x=float(x), y=float(y), z=float(env.plate_z))
-    state.pose.orientation.w = 1.0
-    return state
-
-
-def door_state(env) -> JointState:
-    """Door-Opening's state message: the hinge and handle angles."""
-    handle, door = env.angles()
-    return JointState(name=['door_hinge', 'door_handle'],
-                      position=[float(door), float(handle)])
-
-
-#: task -> (state message type, topic, builder from the env).
-STATE_TOPICS = {'object_moving': (PoseStamped, '~/object_pose', object_pose),
-                'door_opening': (JointState, '~/door_state', door_state)}
 
 
 def fill_step_response(reply, response, flat_loads: bool = False) -> bool:
@@ -91,12 +66,10 @@ class SimNode(Node):
         super().__init__('sim_node', **kwargs)
         ro = ParameterDescriptor(read_only=True)
         self.declare_parameter('task', 'object_moving', ParameterDescriptor(
-            description='object_moving | door_opening', read_only=True))
+            description=' | '.join(task_names()), read_only=True))
         task = self.get_parameter('task').value
-        if task not in TASKS:
-            raise ValueError('unknown task %r (available: %s)' % (task, ', '.join(TASKS)))
-        entry = task_entry(task)
-        config_cls, env_cls = entry.config, entry.env
+        entry = task_entry(task)            # ValueError naming the registered tasks
+        config_cls, env_cls = entry.config_class(), entry.env_class()
         rand_cls = type(config_cls().randomization)
         randomized = tuple(f.name for f in dataclasses.fields(rand_cls))
         self.task = task
@@ -135,7 +108,7 @@ class SimNode(Node):
             lo, hi = getattr(dr, name)
             self.declare_parameter(name + '_min', lo, _range(0.0, 100.0, name + ' low'))
             self.declare_parameter(name + '_max', hi, _range(0.0, 100.0, name + ' high'))
-        tunable = entry.task.node_parameters
+        tunable = entry.rules.node_parameters
         for name, (lo, hi, text) in tunable.items():
             self.declare_parameter(name, getattr(defaults, name), _range(lo, hi, text))
         p = {n: self.get_parameter(n).value for n in (
@@ -171,8 +144,9 @@ class SimNode(Node):
             self.guard.action(self._after_set_parameters, self._no_env))
         self.wrench_pub = self.create_publisher(WrenchStamped, '~/wrench', 10)
         self.joint_pub = self.create_publisher(JointState, '~/joint_states', 10)
-        state_type, topic, self._state_msg = STATE_TOPICS[task]
-        self.state_pub = self.create_publisher(state_type, topic, 10)
+        self._state = entry.state
+        self.state_pub = self.create_publisher(STATE_TYPES[entry.state.kind],
+                                               entry.state.topic, 10)
         self.loads_pub = self.create_publisher(LoadSamples, '~/tool_loads', 10)
         self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
@@ -270,9 +244,9 @@ class SimNode(Node):
             js.header.stamp = stamp
             self.joint_pub.publish(js)
         if self.state_pub.get_subscription_count():
-            state = self._state_msg(env)
-            state.header.stamp = stamp
-            self.state_pub.publish(state)
+            self.state_pub.publish(state_message(
+                self._state.kind, self._state.names, env.task.state(response.observation),
+                'world', stamp))
         if self.loads_pub.get_subscription_count():
             loads = LoadSamples(samples=response.loads or history_to_msgs(history))
             loads.header.stamp, loads.header.frame_id = stamp, 'tool'

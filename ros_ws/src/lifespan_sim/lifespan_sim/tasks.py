@@ -8,11 +8,16 @@ a reset must reach, and the task measure reported per episode. The pybullet envs
 services (:mod:`lifespan_sim.hardware.service`, :mod:`lifespan_sim.hardware.door`) both
 call it, so a policy sees the same numbers from both (panda-gym's split of
 ``RobotTaskEnv(robot, task)`` is the model). :data:`TASKS` is the one registry: a task is
-one module (its config, env and :class:`Task`) and one line here.
+one module (its config, env and :class:`Task`) and one :func:`register` call of its
+:class:`TaskSpec`, which every table of the graph is read from (sim_node's state topic,
+hardware_node's task side, the report's label, the contact frame's camera, the grid's
+paper figures). This module imports no env: a spec names its config and env as
+``'module:Name'``, imported on use, so there is no import cycle.
 """
 
-from dataclasses import dataclass
-from typing import Callable, Dict, Tuple
+from dataclasses import dataclass, field
+import importlib
+from typing import Callable, Dict, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
@@ -69,6 +74,10 @@ class Task:
         """Return why ``obs`` is not a valid start of an execution, or ''."""
         return ''
 
+    def state(self, obs) -> Tuple[float, ...]:
+        """Return the values of the task's state topic (:class:`TaskState`) at ``obs``."""
+        raise NotImplementedError
+
     def success_threshold(self) -> Tuple[str, float]:
         """Return (what, value) of the task measure at which an episode succeeds."""
         raise NotImplementedError
@@ -82,9 +91,11 @@ class Task:
         bound = self.step_reward_bound()
         return -bound, bound
 
-    def stop_outcome(self, steps: int) -> Outcome:
+    def stop_outcome(self, obs, steps: int) -> Outcome:
         """
         Return the outcome of a step the safety envelope stopped (lifespan_sim.sim_envelope).
+
+        ``obs`` is where the arm stopped (this rule does not use it; Object-Moving's does).
 
         A failed execution, terminal, with the task reward T lo - (t - 1) hi - (hi - lo) at
         step t, where a step that does not end an episode earns within [lo, hi]
@@ -140,6 +151,34 @@ class ObjectMovingTask(Task):
 
     def success_threshold(self) -> Tuple[str, float]:
         return 'success radius', float(self.config.goal_radius_m)
+
+    def stop_outcome(self, obs, steps: int) -> Outcome:
+        """
+        Return Object-Moving's stop: holding still from the stop to T, less a step's range.
+
+        At step t, where the arm stopped (``obs``, step reward r_t), the reward is
+        (T - t + 1) r_t - (hi - lo). Holding still from there (action 0: the tool and the
+        object stay, each step earns r_t) completes the execution with a return (hi - lo)
+        higher, and the best completion from that state is no lower than holding still:
+        a stop is worse than continuing, for every method (the life reward is paid on
+        success only), so a policy that maximises its return never seeks one. It is not
+        below every completed execution, as the base rule is: that least bound is
+        T lo - (t - 1) hi - (hi - lo) = -44.6 at the first step and 2.0 lower at each
+        step after ([lo, hi] = [-2.03, 2.03] a step over the workspace), six or more idle
+        episodes' worth (an episode that never touches the object returns about -7), and
+        SAC under it learnt to keep away from the object (0 successes in 2,500 episodes
+        for both methods; a constant -12 rose to 15 of 250 and fell back to 0; the sim
+        README, "The safety envelope").
+        """
+        lo, hi = self.step_reward_range()
+        T = self.config.max_episode_steps
+        reward = self.outcome(obs, steps).reward
+        return Outcome(float((T - steps + 1) * reward - (hi - lo)), False, False)
+
+    def state(self, obs) -> Tuple[float, float, float]:
+        """Return the object's centre: (x, y) on the table, half its height above it; m."""
+        x, y = self.object_xy(obs)
+        return float(x), float(y), float(self.config.object_height_m) / 2.0
 
     def object_xy(self, obs) -> np.ndarray:
         """Return the object's (x, y) from an observation."""
@@ -216,6 +255,10 @@ class DoorOpeningTask(Task):
     def success_threshold(self) -> Tuple[str, float]:
         return 'target angle', float(self.config.target_angle_rad)
 
+    def state(self, obs) -> Tuple[float, float]:
+        """Return the door's hinge and handle angles, rad (the joint names' order)."""
+        return float(obs[4]), float(obs[3])
+
     def start_problem(self, obs, tolerance_rad: float = np.radians(2.0)) -> str:
         """Return why the door or the handle is not shut (within ``tolerance_rad``)."""
         handle, door = float(obs[3]), float(obs[4])
@@ -225,50 +268,170 @@ class DoorOpeningTask(Task):
                 'shut it' % (np.degrees(door), np.degrees(handle), np.degrees(tolerance_rad)))
 
 
+#: What a task publishes of its scene each step: a PoseStamped of (x, y, z), or a JointState.
+STATE_KINDS = ('pose', 'joints')
+
+
 @dataclass(frozen=True)
-class TaskEntry:
-    """A registered task: its rules, its config class and its pybullet env factory."""
+class TaskState:
+    """
+    The task's state topic of sim_node and hardware_node, built from ``Task.state(obs)``.
 
-    task: type
-    config: Callable
-    env: Callable
+    :param topic: the topic under the node, e.g. ``~/object_pose``.
+    :param kind: ``pose`` (a PoseStamped at the values x, y, z) or ``joints`` (a
+        JointState of ``names`` at the values).
+    :param names: the joint names of a ``joints`` state, one per value.
+    """
 
-
-def _object_moving() -> TaskEntry:
-    from lifespan_sim.object_moving import ObjectMovingConfig, ObjectMovingEnv
-    return TaskEntry(ObjectMovingTask, ObjectMovingConfig, ObjectMovingEnv)
-
-
-def _door_opening() -> TaskEntry:
-    from lifespan_sim.door_opening import DoorOpeningConfig, DoorOpeningEnv
-    return TaskEntry(DoorOpeningTask, DoorOpeningConfig, DoorOpeningEnv)
+    topic: str
+    kind: str
+    names: Tuple[str, ...] = ()
 
 
-#: The task registry: name -> a loader of its entry (loaded on use: no pybullet import).
-TASKS: Dict[str, Callable[[], TaskEntry]] = {
-    'object_moving': _object_moving,
-    'door_opening': _door_opening,
-}
-#: The rules of each registered task, by name (no env is loaded).
-TASK_RULES: Dict[str, type] = {'object_moving': ObjectMovingTask,
-                               'door_opening': DoorOpeningTask}
+@dataclass(frozen=True)
+class TaskSpec:
+    """
+    A task, all in one place: every table of the graph is read from its spec.
+
+    :param name: the task's name (the ``task`` parameter of every node).
+    :param rules: its :class:`Task` subclass (``rules.name == name``).
+    :param config: its config dataclass (a :class:`lifespan_sim.base.TaskConfig`), or
+        ``'module:Name'``, imported on first use.
+    :param env: its pybullet env class (a :class:`lifespan_sim.base.ToolTaskEnv`), called
+        as ``env(config, render_mode=None, gui=False)``, or ``'module:Name'``.
+    :param state: its state topic.
+    :param measure_label: the report's label of the task measure, with its unit.
+    :param gym_id: its gymnasium id ('' = none); the keyword arguments of ``gym.make``
+        are config fields.
+    :param camera: (eye, target) of the contact-frame figure (None: the env's own).
+    :param hardware: its robot side (:mod:`lifespan_sim.hardware.tasks`), or
+        ``'module:Name'``; None: simulation only.
+    :param paper: the paper's ours/baseline factor on mean RUL by tool (``'*'``: every
+        tool), for the grid's report; empty for a task outside the paper.
+    """
+
+    name: str
+    rules: type
+    config: Union[str, Callable]
+    env: Union[str, Callable]
+    state: TaskState
+    measure_label: str
+    gym_id: str = ''
+    camera: Optional[Tuple[Tuple[float, float, float], Tuple[float, float, float]]] = None
+    hardware: Union[str, Callable, None] = None
+    paper: Mapping[str, object] = field(default_factory=dict)
+
+    def config_class(self) -> type:
+        """Return the config dataclass (imported on first use)."""
+        return _resolve(self.config)
+
+    def env_class(self) -> Callable:
+        """Return the pybullet env class (imported on first use)."""
+        return _resolve(self.env)
+
+    def hardware_side(self):
+        """Return the robot side, or None for a task that runs in simulation only."""
+        return None if self.hardware is None else _resolve(self.hardware)
+
+    def make_env(self, render_mode: Optional[str] = None, **config):
+        """Return the env with config fields ``config`` (gymnasium's entry point too)."""
+        cls = self.config_class()
+        if isinstance(config.get('randomization'), dict):
+            rand = type(cls().randomization)
+            config['randomization'] = rand(**config['randomization'])
+        return self.env_class()(cls(**config), render_mode=render_mode)
 
 
-def task_entry(name: str) -> TaskEntry:
+def _resolve(ref):
+    """Return ``ref``, or the object a ``'module:Name'`` string names."""
+    if not isinstance(ref, str):
+        return ref
+    module, _, name = ref.partition(':')
+    return getattr(importlib.import_module(module), name)
+
+
+#: The task registry: name -> spec. Register a task with :func:`register`.
+TASKS: Dict[str, TaskSpec] = {}
+
+
+def register(spec: TaskSpec) -> TaskSpec:
+    """
+    Register a task (and its gymnasium id); ValueError if the spec is not consistent.
+
+    The config, env and hardware side are not imported here: a registered task costs
+    nothing until it is used.
+    """
+    problems = []
+    if not (isinstance(spec.rules, type) and issubclass(spec.rules, Task)):
+        problems.append('rules must be a Task subclass, got %r' % (spec.rules,))
+    elif spec.rules.name != spec.name:
+        problems.append('rules.name is %r, the spec %r' % (spec.rules.name, spec.name))
+    if spec.name in TASKS:
+        problems.append('a task named %r is registered already' % spec.name)
+    if spec.state.kind not in STATE_KINDS:
+        problems.append('state.kind must be one of %s, got %r'
+                        % (STATE_KINDS, spec.state.kind))
+    if not spec.state.topic or not spec.measure_label:
+        problems.append('the state topic and the measure label must not be empty')
+    if problems:
+        raise ValueError('cannot register task %r: %s' % (spec.name, '; '.join(problems)))
+    TASKS[spec.name] = spec
+    if spec.gym_id:
+        import gymnasium as gym
+        if spec.gym_id not in gym.registry:
+            gym.register(id=spec.gym_id, entry_point=spec.make_env, max_episode_steps=None)
+    return spec
+
+
+def unregister(name: str) -> None:
+    """Remove a registered task and its gymnasium id (a test's own task, after it)."""
+    spec = TASKS.pop(name)
+    if spec.gym_id:
+        import gymnasium as gym
+        gym.registry.pop(spec.gym_id, None)
+
+
+def task_names() -> Tuple[str, ...]:
+    """Return the registered tasks' names."""
+    return tuple(TASKS)
+
+
+def task_entry(name: str) -> TaskSpec:
     """Return the registered task ``name``; ValueError naming the known ones."""
     if name not in TASKS:
-        raise ValueError('task must be one of %s, got %r' % (tuple(TASKS), name))
-    return TASKS[name]()
+        raise ValueError('task must be one of %s, got %r' % (task_names(), name))
+    return TASKS[name]
+
+
+def task_rules(name: str) -> type:
+    """Return the :class:`Task` subclass of the registered task ``name``."""
+    return task_entry(name).rules
 
 
 def make_task(name: str, **config) -> Tuple[Task, object]:
     """Return ``(task, config)`` for task ``name`` with config fields ``config``."""
     entry = task_entry(name)
-    cfg = entry.config(**config)
-    return entry.task(cfg), cfg
+    cfg = entry.config_class()(**config)
+    return entry.rules(cfg), cfg
 
 
 def make_task_env(name: str, render_mode=None, **config):
     """Return the pybullet env of task ``name`` with config fields ``config``."""
     entry = task_entry(name)
-    return entry.env(entry.config(**config), render_mode=render_mode)
+    return entry.env_class()(entry.config_class()(**config), render_mode=render_mode)
+
+
+register(TaskSpec(
+    'object_moving', ObjectMovingTask, 'lifespan_sim.object_moving:ObjectMovingConfig',
+    'lifespan_sim.object_moving:ObjectMovingEnv', TaskState('~/object_pose', 'pose'),
+    'final object-goal distance (m)', gym_id='lifespan/ObjectMoving-v0',
+    camera=((0.34, 0.52, 0.40), (0.44, 0.0, 0.04)),
+    hardware='lifespan_sim.hardware.tasks:TableTask',
+    paper={'*': '1.33-8.01x across Tools 1-4'}))
+register(TaskSpec(
+    'door_opening', DoorOpeningTask, 'lifespan_sim.door_opening:DoorOpeningConfig',
+    'lifespan_sim.door_opening:DoorOpeningEnv',
+    TaskState('~/door_state', 'joints', ('door_hinge', 'door_handle')),
+    'final door angle (rad)', gym_id='lifespan/DoorOpening-v0',
+    hardware='lifespan_sim.hardware.tasks:DoorTask',
+    paper={'tool1': 4.61, 'tool2': 6.49}))

@@ -69,7 +69,7 @@ def test_a_yank_is_stopped_as_the_arm_stops_it(door):
     assert terminated and not truncated and not info['task_success']
     assert info['robot_fault'] and info['envelope_stop'].startswith('protective stop')
     assert 'max_tcp_force_n 80.0' in info['envelope_stop']
-    assert reward == DoorOpeningTask(door.config).stop_outcome(1).reward
+    assert reward == DoorOpeningTask(door.config).stop_outcome(obs, 1).reward
     lo = -0.02 / math.radians(30)           # the door twice its end stop beyond shut
     assert reward == pytest.approx(6 * lo - (1.0 - lo))      # hi: 1 (no handle_reward)
     with pytest.raises(RuntimeError, match='after the episode ended'):
@@ -118,34 +118,67 @@ def test_a_refused_command_moves_nothing(tmp_path):
         assert info['envelope_stop'].startswith('command refused')
         assert 'outside the workspace box' in info['envelope_stop']
         assert np.allclose(env.robot.tool_pose()[0], before, atol=1e-6)    # nothing moved
-        assert reward == ObjectMovingTask(env.config).stop_outcome(1).reward
+        assert reward == ObjectMovingTask(env.config).stop_outcome(obs, 1).reward
+        # holding still from there: 20 steps of this state's reward, less one step's range
+        d_goal, d_ee = np.abs(obs[2:]), np.linalg.norm(obs[:2])
+        held = -(d_goal[0] + d_goal[1] + 0.5 * d_ee)
+        assert reward == pytest.approx(20 * held - 2.0 * (1.5 * (0.65 + 0.70)), rel=1e-6)
         assert env.load_history().n_samples == 0
     finally:
         env.close()
 
 
-@pytest.mark.parametrize('task, config', [(ObjectMovingTask, ObjectMovingConfig()),
-                                          (DoorOpeningTask, DoorOpeningConfig())])
-def test_a_stopped_execution_returns_less_than_any_completed_one(task, config):
-    rules, T = task(config), config.max_episode_steps
-    bound = rules.step_reward_bound()
-    if task is DoorOpeningTask:     # the door at its end stop (-0.01 rad) or at the target
-        lowest = -0.01 / config.target_angle_rad
-        highest = 1.0 + config.handle_reward        # short of the target, handle pressed
-    else:                           # every step at its worst; the best is the goal (0)
-        lowest, highest = -bound, 0.0
+def test_a_stopped_door_returns_less_than_any_completed_one():
+    config = DoorOpeningConfig()
+    rules, T = DoorOpeningTask(config), config.max_episode_steps
+    lowest = -0.01 / config.target_angle_rad        # the door at its end stop
+    highest = 1.0 + config.handle_reward            # short of the target, handle pressed
     worst_completed = T * lowest
     for t in range(1, T + 1):
+        obs = np.zeros(5, dtype=np.float32)
         best_before = (t - 1) * highest
-        assert best_before + rules.stop_outcome(t).reward < worst_completed
-        assert not rules.stop_outcome(t).success
+        assert best_before + rules.stop_outcome(obs, t).reward < worst_completed
+        assert not rules.stop_outcome(obs, t).success
     # the least penalty of that kind: no more than one step's range below it
     lo, hi = rules.step_reward_range()
-    assert rules.stop_outcome(1).reward == pytest.approx(T * lo - (hi - lo))
-    if task is ObjectMovingTask:     # the bound holds over the whole workspace
-        lo, hi = np.array(config.workspace_low_m), np.array(config.workspace_high_m)
-        corner = np.concatenate([hi - lo, hi - np.array(config.goal_xy_m)])
-        assert rules.outcome(corner.astype(np.float32), 1).reward >= -bound
+    assert rules.stop_outcome(obs, 1).reward == pytest.approx(T * lo - (hi - lo))
+
+
+def test_a_stopped_push_returns_less_than_holding_still_from_there():
+    config = ObjectMovingConfig()
+    rules, T = ObjectMovingTask(config), config.max_episode_steps
+    lo, hi = rules.step_reward_range()
+    assert (lo, hi) == pytest.approx((-1.5 * (0.65 + 0.70), 1.5 * (0.65 + 0.70)))
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        obs = rng.uniform(-0.4, 0.4, 4).astype(np.float32)
+        t = int(rng.integers(1, T + 1))
+        r = rules.outcome(obs, t).reward
+        stop = rules.stop_outcome(obs, t)
+        held = (T - t + 1) * r              # steps t..T at this state's reward
+        assert stop.reward == pytest.approx(held - (hi - lo))
+        assert stop.reward < held and not stop.success and not stop.truncated
+    # a hand-worked stop: object 0.1 m short in x, 0.02 in y, tool 0.3 m off; step 15 of 20
+    obs = np.array([0.3, 0.0, -0.1, 0.02], dtype=np.float32)
+    step = -(0.1 + 0.02 + 0.5 * 0.3)
+    assert rules.stop_outcome(obs, 15).reward == pytest.approx(6 * step - 4.05, rel=1e-6)
+    # the bound holds over the whole workspace
+    low, high = np.array(config.workspace_low_m), np.array(config.workspace_high_m)
+    corner = np.concatenate([high - low, high - np.array(config.goal_xy_m)])
+    assert rules.outcome(corner.astype(np.float32), 1).reward >= lo
+
+
+def test_holding_still_keeps_the_reward_of_the_state():
+    """The rule's premise: action 0 leaves the tool and the object, so each step pays the same."""
+    env = ObjectMovingEnv(ObjectMovingConfig(tool='tool1'))
+    try:
+        env.reset(seed=4)
+        for _ in range(3):
+            env.step([1.0, 0.0])
+        rewards = [env.step([0.0, 0.0])[1] for _ in range(4)]
+        assert max(rewards) - min(rewards) < 1e-3 * abs(rewards[0])
+    finally:
+        env.close()
 
 
 def test_the_envelope_can_be_turned_off_and_then_nothing_stops():

@@ -93,8 +93,8 @@ def test_the_registry_is_the_one_place_of_the_tasks():
     for name in TASKS:
         entry = task_entry(name)
         task, config = make_task(name)
-        assert task.name == name and entry.task is type(task)
-        env = entry.env(config)
+        assert task.name == name and entry.rules is type(task)
+        env = entry.env_class()(config)
         try:
             assert env.action_space.shape == (task.action_size,)
             assert env.observation_space.shape == (task.observation_size,)

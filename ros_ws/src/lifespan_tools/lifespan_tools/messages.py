@@ -15,10 +15,35 @@ Python type is not caught by the setter and aborts the process when the message 
 import array
 from typing import List, Sequence
 
-from geometry_msgs.msg import Point, Vector3
+from geometry_msgs.msg import Point, PoseStamped, Vector3
 from lifespan_interfaces.msg import LoadSample, PointLoad
 from lifespan_tools.history import HistoryError, LoadHistory
 import numpy as np
+from sensor_msgs.msg import JointState
+
+#: a task's state kind (lifespan_sim.tasks.TaskState) -> its message type
+STATE_TYPES = {'pose': PoseStamped, 'joints': JointState}
+
+
+def state_message(kind: str, names: Sequence[str], values: Sequence[float],
+                  frame_id: str, stamp=None):
+    """
+    Return a task's state message, by ``kind`` (:data:`STATE_TYPES`).
+
+    ``pose``: a PoseStamped at ``values`` = (x, y, z) with the identity orientation;
+    ``joints``: a JointState of ``names`` at ``values``.
+    """
+    if kind == 'pose':
+        x, y, z = (float(v) for v in values)
+        msg = PoseStamped()
+        msg.pose.position = Point(x=x, y=y, z=z)
+        msg.pose.orientation.w = 1.0
+    else:
+        msg = JointState(name=list(names), position=[float(v) for v in values])
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
 
 
 def history_to_msgs(history: LoadHistory) -> List[LoadSample]:

@@ -1,13 +1,13 @@
 """
 What each task needs on the robot: its calibration, its service, its dry-run scene.
 
-The hardware side of the task registry (:data:`lifespan_sim.tasks.TASKS`):
-``hardware_node`` looks a task up here instead of branching on its name. A task that runs
-on the robot adds one class and one line in :data:`HARDWARE_TASKS`.
+The hardware side of the task registry: a task's :class:`~lifespan_sim.tasks.TaskSpec`
+names its class here (``hardware``), and ``hardware_node`` looks the task up through it
+instead of branching on its name. A task that runs on the robot adds one class with these
+three methods and names it in its spec.
 """
 
 import math
-from typing import Dict
 
 
 class TableTask:
@@ -60,7 +60,3 @@ class DoorTask:
         """Return ``(fake arm, synthetic scene, calibration)``."""
         from lifespan_sim.hardware.door import dry_run_door
         return dry_run_door(tool)
-
-
-#: task name -> its hardware side.
-HARDWARE_TASKS: Dict[str, type] = {'object_moving': TableTask, 'door_opening': DoorTask}

@@ -1,0 +1,69 @@
+"""
+Per-run table of a ``lifespan-reproduce`` folder: training success by window, evaluation.
+
+One row per run that has an evaluation (``OUT/eval/<run>.json``): the training success per
+``--window`` episodes (``OUT/<run>/episodes.csv``), the steps its episodes took, and the
+evaluation's success, mean and median RUL and how many trials broke the tool in one
+execution. Markdown on standard output.
+
+Usage::
+
+    env/run.sh python scripts/studies/policy/grid_runs_table.py docs/results/grid_e2500
+"""
+
+import argparse
+import csv
+import json
+import pathlib
+
+from lifespan_policy.report import label
+
+
+def training(path: pathlib.Path, window: int):
+    """Return (success share per window of episodes, episodes, steps) of an episode log."""
+    if not path.exists():
+        return [], 0, 0
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    ok = [r['success'] == 'True' for r in rows]
+    shares = [sum(ok[i:i + window]) / len(ok[i:i + window]) for i in range(0, len(ok), window)]
+    return shares, len(rows), int(rows[-1]['timesteps']) if rows else 0
+
+
+def rows(folder: pathlib.Path, window: int):
+    """Return one table row (a dict) per evaluated run, ordered by task, tool, seed, method."""
+    found = []
+    for path in sorted((folder / 'eval').glob('*.json')):
+        report = json.loads(path.read_text())
+        c, s = report['config'], report['summary']
+        shares, episodes, steps = training(folder / path.stem / 'episodes.csv', window)
+        found.append({'task': c['task'], 'tool': c['tool'], 'seed': c['seed'],
+                      'method': label(c), 'shares': shares,
+                      'episodes': episodes, 'steps': steps, 'success': s['success_rate'],
+                      'mean': s['rul_mean'], 'median': s['rul_median'],
+                      'broke': s['broke_in_one_execution'], 'trials': s['trials']})
+    order = {'ours': 0, 'baseline': 1, 'static': 2, 'torque': 3}
+    found.sort(key=lambda r: (r['task'], r['tool'], r['seed'], order.get(r['method'], 9)))
+    return found
+
+
+def main(argv=None) -> int:
+    """Print the table of a reproduce folder."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('folder', type=pathlib.Path)
+    parser.add_argument('--window', type=int, default=500, help='episodes per training window')
+    args = parser.parse_args(argv)
+    print('| task | tool | seed | method | training success per %d episodes | episodes '
+          '(steps) | eval success | mean RUL | median RUL | broke in one execution |'
+          % args.window)
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    for r in rows(args.folder, args.window):
+        print('| %s | %s | %d | %s | %s | %d (%d) | %.2f | %.3g | %.3g | %d of %d |' % (
+            r['task'], r['tool'], r['seed'], r['method'],
+            ', '.join('%.2f' % x for x in r['shares']), r['episodes'], r['steps'],
+            r['success'], r['mean'], r['median'], r['broke'], r['trials']))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
