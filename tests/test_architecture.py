@@ -18,8 +18,9 @@ PROJECT = ('lifespan_tools', 'lifespan_fea', 'lifespan_sim', 'lifespan_policy',
 ROS = ('rclpy', 'rcl_interfaces')
 #: package: modules (top-level names) it must not import, from docs/architecture.md
 FORBIDDEN = {
+    # rclpy only in its one adapter, base_node.py (every node's main and parameters)
     'lifespan_tools': {'lifespan_fea', 'lifespan_sim', 'lifespan_policy',
-                       'lifespan_bringup_py', 'scipy', 'pybullet', 'torch', *ROS},
+                       'lifespan_bringup_py', 'scipy', 'pybullet', 'torch'},
     'lifespan_fea': {'lifespan_sim', 'lifespan_policy', 'lifespan_bringup_py', 'pybullet',
                      'torch'},
     'lifespan_sim': {'lifespan_fea', 'lifespan_policy', 'lifespan_bringup_py', 'torch'},
@@ -63,6 +64,12 @@ def test_the_rules_catch_a_violation(tmp_path):
     assert {m for _, m in imports_of(f)} == {'lifespan_fea', 'rclpy'}
 
 
+def test_base_node_is_the_only_rclpy_import_of_lifespan_tools():
+    users = {p.name for p in package_files('lifespan_tools')
+             if any(m in ROS for _, m in imports_of(p))}
+    assert users == {'base_node.py'}, users
+
+
 def test_messages_are_the_only_interface_import_of_lifespan_tools():
     users = {p.name for p in package_files('lifespan_tools')
              if any(m in ('lifespan_interfaces', 'geometry_msgs') for _, m in imports_of(p))}
@@ -96,10 +103,7 @@ def test_each_package_declares_what_it_imports_from_the_project():
 MAX_LINES = 60
 KNOWN_LONG = {
     'lifespan_bringup_py/lifespan_bringup_py/orchestrator.py:_one_process': 76,
-    'lifespan_policy/lifespan_policy/frames.py:contact_frame': 69,
-    'lifespan_policy/lifespan_policy/runner.py:run': 65,
     'lifespan_sim/lifespan_sim/hardware/fake_rtde.py:control': 91,
-    'lifespan_sim/lifespan_sim/sim_node.py:__init__': 91,
     'lifespan_tools/lifespan_tools/tool.py:parse_tool': 88,
 }
 

@@ -170,7 +170,7 @@ def test_learner_spin_thread_is_joined_before_exit(context_first):
     whether the context is still up (the trial runner) or already shut down by a signal.
     """
     import rclpy
-    from lifespan_policy.client_node import spin_in_thread
+    from lifespan_tools.base_node import spin_in_thread
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger

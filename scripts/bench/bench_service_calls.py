@@ -20,7 +20,7 @@ import time
 from lifespan_fea.bench import sliding_history
 from lifespan_fea.fea_node import FeaNode
 from lifespan_interfaces.srv import EstimateRul
-from lifespan_policy.client_node import ThreadedSpin
+from lifespan_tools.base_node import ThreadedSpin
 from lifespan_tools.guard import call
 from lifespan_tools.messages import history_to_msgs, set_history
 import numpy as np

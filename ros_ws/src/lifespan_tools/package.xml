@@ -3,13 +3,15 @@
 <package format="3">
   <name>lifespan_tools</name>
   <version>0.1.0</version>
-  <description>The tool library (tool files, materials, validation), the load-history type with its message conversions, atomic file writes and node guards; no rclpy.</description>
+  <description>The tool library (tool files, materials, validation), the load-history type with its message conversions, atomic file writes, node guards, parameter tables, and every node's main (rclpy in base_node only).</description>
   <maintainer email="maintainers@lifespan-tools.invalid">Lifespan tools maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>lifespan_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-shapely</exec_depend>

@@ -199,7 +199,7 @@ def main(argv=None) -> int:
         parser.error(str(exc))
     import rclpy
     from lifespan_policy import checkpoint
-    from lifespan_policy.client_node import spin_in_thread
+    from lifespan_tools.base_node import spin_in_thread
     from rclpy.node import Node
     try:
         sac, state = checkpoint.load_policy(args.checkpoint)

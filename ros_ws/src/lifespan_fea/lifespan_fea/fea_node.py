@@ -15,16 +15,14 @@ import threading
 from geometry_msgs.msg import Point
 from lifespan_fea.service import FeaServiceConfig, PARAMETER_RANGES, RulService
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
+from lifespan_tools import base_node
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.history import HistoryError
 from lifespan_tools.messages import get_history
 from lifespan_tools.param_docs import param_descriptions
-from lifespan_tools.shutdown import exit_deadline, serve
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -179,28 +177,24 @@ class FeaNode(Node):
         return super().destroy_node()
 
 
-def main(args=None):
-    """Run fea_node until shut down."""
-    rclpy.init(args=args)
-    exit_deadline(rclpy.ok, name='fea_node')
-    node = None
-    try:
-        node = FeaNode()
-        serve(node, rclpy.get_global_executor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if node is not None and node.warming_up():
+def main(args=None) -> int:
+    """Run fea_node until shut down; a bad parameter: one line, exit 2."""
+    nodes = []
+
+    def build():
+        nodes.append(FeaNode())
+        return nodes[-1]
+    build.__name__ = FeaNode.__name__
+    rc = base_node.main(build, args)
+    if nodes and nodes[0].warming_up():
         # The warm-up is inside a tool's preparation (meshing, influence factors), which
         # cannot be interrupted; its cache files are written atomically, so the process
         # leaves it behind instead of waiting for it (tens of seconds on a busy machine).
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(0)
+        os._exit(rc)
+    return rc
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -24,6 +24,30 @@ def _peak(history) -> float:
     return float(np.max(np.linalg.norm(history.force[:, :2], axis=1)))
 
 
+def _draw_contacts(fig, ax, tool, history, step_loads) -> None:
+    """Draw the tool's outline, every contact of the execution, and the frame's circled."""
+    for region in tool.regions:
+        poly = np.vstack([region.polygon, region.polygon[:1]]) * 1000.0
+        ax.fill(poly[:, 0], poly[:, 1], color='0.88', ec='0.4', lw=0.8)
+    for cut in tool.cutouts:
+        poly = np.vstack([cut, cut[:1]]) * 1000.0
+        ax.fill(poly[:, 0], poly[:, 1], color='white', ec='0.4', lw=0.8)
+    if len(history.force):
+        magnitude = np.linalg.norm(history.force[:, :2], axis=1)
+        sc = ax.scatter(history.point[:, 0] * 1000.0, history.point[:, 1] * 1000.0,
+                        c=magnitude, cmap='viridis', s=10, zorder=3)
+        fig.colorbar(sc, ax=ax, label='contact force (N)')
+    if step_loads is not None and len(step_loads.force):
+        ax.scatter(step_loads.point[:, 0] * 1000.0, step_loads.point[:, 1] * 1000.0,
+                   facecolors='none', edgecolors='red', s=60, lw=1.0, zorder=4,
+                   label='contacts of the frame')
+        ax.legend(fontsize=8, loc='lower left')
+    ax.set_aspect('equal')
+    ax.set_xlabel('tool x (mm)')
+    ax.set_ylabel('tool y (mm)')
+    ax.set_title('where it pushed: every contact of the execution', fontsize=9)
+
+
 def contact_frame(run_dir, path, seed: int = 10_000, title: str = '') -> dict:
     """
     Draw the contact figure of ``run_dir``'s checkpoint to ``path``; return its figures.
@@ -64,26 +88,7 @@ def contact_frame(run_dir, path, seed: int = 10_000, title: str = '') -> dict:
     ax_img.set_axis_off()
     ax_img.set_title('step %d of %d, peak contact force %.1f N' % (best[1], step, best[0]),
                      fontsize=9)
-    for region in tool.regions:
-        poly = np.vstack([region.polygon, region.polygon[:1]]) * 1000.0
-        ax_tool.fill(poly[:, 0], poly[:, 1], color='0.88', ec='0.4', lw=0.8)
-    for cut in tool.cutouts:
-        poly = np.vstack([cut, cut[:1]]) * 1000.0
-        ax_tool.fill(poly[:, 0], poly[:, 1], color='white', ec='0.4', lw=0.8)
-    if len(history.force):
-        magnitude = np.linalg.norm(history.force[:, :2], axis=1)
-        sc = ax_tool.scatter(history.point[:, 0] * 1000.0, history.point[:, 1] * 1000.0,
-                             c=magnitude, cmap='viridis', s=10, zorder=3)
-        fig.colorbar(sc, ax=ax_tool, label='contact force (N)')
-    if step_loads is not None and len(step_loads.force):
-        ax_tool.scatter(step_loads.point[:, 0] * 1000.0, step_loads.point[:, 1] * 1000.0,
-                        facecolors='none', edgecolors='red', s=60, lw=1.0, zorder=4,
-                        label='contacts of the frame')
-        ax_tool.legend(fontsize=8, loc='lower left')
-    ax_tool.set_aspect('equal')
-    ax_tool.set_xlabel('tool x (mm)')
-    ax_tool.set_ylabel('tool y (mm)')
-    ax_tool.set_title('where it pushed: every contact of the execution', fontsize=9)
+    _draw_contacts(fig, ax_tool, tool, history, step_loads)
     fig.suptitle(title or '%s, %s, %s' % (config.task, config.tool, config.method))
     fig.tight_layout()
     path = pathlib.Path(path)

@@ -21,32 +21,12 @@ needs the RUL only, and warns once if the reply carries a damage map.
 
 import sys
 
-from lifespan_policy.client_node import declare, graph_env, GRAPH_PARAMETERS, run_node
-from lifespan_policy.runner import DEFAULT_CHECKPOINT_EVERY, DEFAULT_TIMESTEPS
-from lifespan_policy.train import METHODS, TIME_LIMITS, TrainConfig
+from lifespan_policy.client_node import graph_env
+from lifespan_policy.graph_env import TransportError
+from lifespan_policy.parameters import GRAPH_PARAMETERS, LEARNER_PARAMETERS
+from lifespan_policy.train import TIME_LIMITS, TrainConfig
+from lifespan_tools import base_node
 from rclpy.node import Node
-
-_D = TrainConfig()
-LEARNER_PARAMETERS = {
-    'method': (_D.method, 'ours | baseline | static | torque', None),
-    'seed': (_D.seed, 'seeds SAC, torch and the episodes', (0, 2 ** 31 - 1)),
-    'timesteps': (DEFAULT_TIMESTEPS, 'training steps', (1, 10 ** 9)),
-    'episodes': (0, 'also stop after this many episodes (0: no limit)', (0, 10 ** 9)),
-    'learning_starts': (_D.learning_starts, 'random steps before the first update',
-                        (0, 10 ** 9)),
-    'batch_size': (_D.batch_size, "SAC's minibatch (the paper's B = 32)", (1, 10 ** 6)),
-    'learning_rate': (_D.learning_rate, "Adam's step of SAC's networks and entropy "
-                      'coefficient (the paper gives none)', (1e-8, 1.0)),
-    'tau': (_D.tau, "the target critics' Polyak factor (the paper gives none)", (1e-6, 1.0)),
-    'arn_mode': (_D.arn_mode, 'linear (the paper) | log', None),
-    'time_limit': ('task', "the critic at the time limit: task (the task's rule) | bootstrap "
-                   '| terminal', None),
-    'checkpoint_every': (DEFAULT_CHECKPOINT_EVERY, 'episodes between checkpoints',
-                         (1, 10 ** 6)),
-    'out_dir': ('out/learner', 'run folder: checkpoint.zip, episodes.csv, tb/', None),
-    'resume': (False, 'continue from out_dir/checkpoint.zip', None),
-    'tensorboard': (False, 'tensorboard scalars to out_dir/tb', None),
-}
 
 
 class LearnerNode(Node):
@@ -54,16 +34,7 @@ class LearnerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('learner_node', **kwargs)
-        self.p = declare(self, GRAPH_PARAMETERS)
-        self.p.update(declare(self, LEARNER_PARAMETERS))
-        p = self.p
-        if p['method'] not in METHODS:
-            raise ValueError('method must be one of %s, got %r' % (METHODS, p['method']))
-        if p['arn_mode'] not in ('linear', 'log'):
-            raise ValueError("arn_mode must be 'linear' or 'log', got %r" % p['arn_mode'])
-        if p['time_limit'] not in TIME_LIMITS:
-            raise ValueError('time_limit must be one of %s, got %r'
-                             % (tuple(TIME_LIMITS), p['time_limit']))
+        self.p = p = base_node.declare(self, GRAPH_PARAMETERS + LEARNER_PARAMETERS)
         if not str(p['out_dir']):
             raise ValueError('out_dir must name a folder')
         self.config = TrainConfig(method=p['method'], task=p['task'], tool=p['tool'],
@@ -97,7 +68,8 @@ def main(args=None) -> int:
     """Train through the graph until done (see the module docstring)."""
     import torch
     torch.set_num_threads(1)
-    return run_node(LearnerNode, lambda node: node.train(), args)
+    return base_node.main(LearnerNode, args, work=lambda node: node.train(),
+                          bad_input=base_node.BAD_INPUT + (TransportError,))
 
 
 if __name__ == '__main__':

@@ -20,22 +20,14 @@ import sys
 import time
 
 from lifespan_policy import checkpoint
-from lifespan_policy.client_node import declare, graph_env, GRAPH_PARAMETERS, run_node
+from lifespan_policy.client_node import graph_env
 from lifespan_policy.evaluate import run_episodes, summarize
-from lifespan_policy.graph_env import spaces
+from lifespan_policy.graph_env import spaces, TransportError
+from lifespan_policy.parameters import policy_node_parameters
 from lifespan_sim.tasks import task_names
+from lifespan_tools import base_node
 from lifespan_tools.atomic import atomic_write
 from rclpy.node import Node
-
-POLICY_PARAMETERS = {
-    'checkpoint': ('', 'checkpoint.zip of a trained run (required)', None),
-    'executions': (10, 'episodes to run', (1, 10 ** 6)),
-    'seed': (10000, 'seed of the executions (their starts and parameters in the sim)',
-             (0, 2 ** 31 - 1)),
-    'deterministic': (True, 'the mean action (true) or a sampled one', None),
-    'estimate_rul': (True, "ask fea_node for each execution's RUL", None),
-    'output': ('', "JSON file for the rows and the summary ('' = none)", None),
-}
 
 
 class PolicyNode(Node):
@@ -43,11 +35,7 @@ class PolicyNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('policy_node', **kwargs)
-        graph = dict(GRAPH_PARAMETERS)
-        graph['task'] = ('', "the robot node's task ('' = the checkpoint's)", None)
-        graph['tool'] = ('', "tool sent to estimate_rul ('' = the checkpoint's)", None)
-        self.p = declare(self, graph)
-        self.p.update(declare(self, POLICY_PARAMETERS))
+        self.p = base_node.declare(self, policy_node_parameters())
         p = self.p
         self.sac = None
         if not p['checkpoint']:
@@ -119,7 +107,8 @@ def main(args=None) -> int:
                 time.sleep(0.2)
         else:
             node.execute()
-    return run_node(PolicyNode, work, args)
+    return base_node.main(PolicyNode, args, work=work,
+                          bad_input=base_node.BAD_INPUT + (TransportError,))
 
 
 if __name__ == '__main__':

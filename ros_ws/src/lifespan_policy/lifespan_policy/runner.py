@@ -18,12 +18,13 @@ import time
 from typing import List
 
 from lifespan_policy import checkpoint
-from lifespan_policy.arn import MODES as ARN_MODES
-from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, METHODS,
-                                   TIME_LIMITS, TrainConfig)
-from lifespan_sim.tasks import task_names
+from lifespan_policy.parameters import (DEFAULT_CHECKPOINT_EVERY, GRAPH_PARAMETERS,
+                                        LEARNER_PARAMETERS)
+from lifespan_policy.train import (EpisodeRecorder, make_run_env, make_sac, TIME_LIMITS,
+                                   TrainConfig)
 from lifespan_tools.atomic import atomic_write
 from lifespan_tools.cli import command
+from lifespan_tools.params import add_arguments, table
 
 #: what the name of a run made without the safety envelope contains
 NO_ENVELOPE = 'noenvelope'
@@ -42,8 +43,16 @@ def write_csv(path: pathlib.Path, rows: List[dict]) -> None:
 
 #: The run's own defaults (the learner's are :class:`TrainConfig`'s): steps and the
 #: episodes between checkpoints; lifespan-train and learner_node read them from here.
-DEFAULT_TIMESTEPS = 15_000
-DEFAULT_CHECKPOINT_EVERY = 25
+
+
+def _start(config: TrainConfig, env, ckpt, progress):
+    """Return ``(sac, rows)``: resumed from ``ckpt``, or new (``ckpt`` None)."""
+    if ckpt is None:
+        return make_sac(config, env), []
+    sac, rows = checkpoint.restore(ckpt, env)
+    print('resumed at %d timesteps, episode %d' % (sac.num_timesteps, len(rows)),
+          file=progress)
+    return sac, rows
 
 
 def run(config: TrainConfig, total_timesteps: int, out_dir,
@@ -71,12 +80,7 @@ def run(config: TrainConfig, total_timesteps: int, out_dir,
     ckpt, log_path = out / 'checkpoint.zip', out / 'episodes.csv'
     if env is None:
         env = make_run_env(config, model)
-    if resume and ckpt.exists():
-        sac, rows = checkpoint.restore(ckpt, env)
-        print('resumed at %d timesteps, episode %d' % (sac.num_timesteps, len(rows)),
-              file=progress)
-    else:
-        sac, rows = make_sac(config, env), []
+    sac, rows = _start(config, env, ckpt if resume and ckpt.exists() else None, progress)
     if tensorboard:
         sac.tensorboard_log = str(out / 'tb')
     start, t0 = sac.num_timesteps, time.time()
@@ -136,40 +140,23 @@ def build_parser() -> argparse.ArgumentParser:
     """Return ``lifespan-train``'s options (the learner's defaults: TrainConfig's)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     d = TrainConfig()
-    parser.add_argument('--method', choices=METHODS, default=d.method)
-    parser.add_argument('--task', choices=task_names(), default=d.task)
-    parser.add_argument('--tool', default=d.tool)
-    parser.add_argument('--seed', type=int, default=d.seed)
-    parser.add_argument('--timesteps', type=int, default=DEFAULT_TIMESTEPS)
-    parser.add_argument('--episodes', type=int, default=0,
-                        help='stop after this many episodes too (0: no limit)')
-    parser.add_argument('--learning-starts', type=int, default=d.learning_starts)
-    parser.add_argument('--batch-size', type=int, default=d.batch_size,
-                        help="SAC's minibatch (the paper's B = 32)")
-    parser.add_argument('--learning-rate', type=float, default=d.learning_rate,
-                        help="Adam's step of SAC's networks and entropy coefficient")
-    parser.add_argument('--tau', type=float, default=d.tau,
-                        help="the target critics' Polyak factor")
+    graph, learner = table(GRAPH_PARAMETERS), table(LEARNER_PARAMETERS)
+    # learner_node's parameters (lifespan_policy.parameters), but the run folder's three
+    add_arguments(parser, [graph['task'], graph['tool']] + [
+        p for p in LEARNER_PARAMETERS if p.name not in ('out_dir', 'resume', 'tensorboard')])
     parser.add_argument('--target-entropy', type=float, default=d.target_entropy,
                         help="the entropy SAC's automatic coefficient aims at (default: "
                              '-dim(action))')
-    parser.add_argument('--arn-mode', choices=ARN_MODES, default=d.arn_mode)
-    parser.add_argument('--time-limit', choices=tuple(TIME_LIMITS), default='task',
-                        help='the critic at the time limit: the task rule (neither task '
-                             'bootstraps it: T ends the episode), or bootstrap / terminal')
     parser.add_argument('--observe-time', action='store_true',
                         help='append t / T to the observation (outside the paper; '
                              'in-process runs only)')
-    parser.add_argument('--checkpoint-every', type=int, default=DEFAULT_CHECKPOINT_EVERY,
-                        help='episodes')
     parser.add_argument('--env', action='append', default=[], metavar='FIELD=VALUE',
                         help="a field of the task's config (TrainConfig.env_overrides), e.g. "
                              'success_extra=6; repeatable')
     parser.add_argument('--fea-model', choices=('plane_stress', 'plate'), default=d.fea_model,
                         help='the FEA model of the RUL (plate: with bending)')
-    parser.add_argument('--out', required=True, help='run folder')
-    parser.add_argument('--resume', action='store_true')
-    parser.add_argument('--tensorboard', action='store_true', help='scalars to OUT/tb')
+    parser.add_argument('--out', required=True, help=learner['out_dir'].description)
+    add_arguments(parser, [learner['resume'], learner['tensorboard']])
     parser.add_argument('--progress-bar', action='store_true',
                         help="SB3's progress bar with an ETA (a terminal, not a log file)")
     return parser

@@ -43,23 +43,15 @@ from lifespan_interfaces.srv import ResetEpisode, StepEpisode
 from lifespan_sim.hardware.arm import RobotFault, UrArm
 from lifespan_sim.hardware.envelope import SafetyEnvelope, shipped_envelope
 from lifespan_sim.sim_node import fill_step_response
-from lifespan_sim.tasks import task_entry, task_names
+from lifespan_sim.sim_parameters import HARDWARE_PARAMETERS
+from lifespan_sim.tasks import task_entry
 from lifespan_sim.ur5e import JOINTS
-from lifespan_tools import discovery
+from lifespan_tools import base_node, discovery
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.messages import state_message, STATE_TYPES
-from lifespan_tools.shutdown import exit_deadline, serve
-from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-
-
-def hardware_tasks():
-    """Return the registered tasks that have a robot side (TaskSpec.hardware)."""
-    return tuple(n for n in task_names() if task_entry(n).hardware is not None)
 
 
 class HardwareNode(Node):
@@ -67,29 +59,12 @@ class HardwareNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('hardware_node', **kwargs)
-        ro = {'read_only': True}
-        for name, default, text in (
-                ('task', 'object_moving', ' | '.join(hardware_tasks())),
-                ('tool', 'tool1', 'the mounted tool (door_opening: its ready pose in the sim)'),
-                ('robot_ip', '', 'the UR controller address'),
-                ('fake_robot', False, 'dry run: ur_rtde fake and a synthetic camera'),
-                ('envelope_file', '', "safety envelope YAML ('' = the shipped one)"),
-                ('calibration_file', '', 'table homography JSON (object_moving) or door '
-                 'marker calibration JSON (door_opening)'),
-                ('network_waiver', '', "the operator's reason to serve the arm to the "
-                 "network without DDS security ('' = refuse)")):
-            self.declare_parameter(name, default, ParameterDescriptor(description=text, **ro))
-        allowed, exposure = discovery.network_exposure(
-            os.environ, self.get_parameter('network_waiver').value)
+        p = base_node.declare(self, HARDWARE_PARAMETERS)
+        allowed, exposure = discovery.network_exposure(os.environ, p['network_waiver'])
         if not allowed:
             raise ValueError(exposure)
         (self.get_logger().warning if exposure.startswith('WAIVER') else
          self.get_logger().info)(exposure)
-        p = {n: self.get_parameter(n).value for n in (
-            'task', 'tool', 'robot_ip', 'fake_robot', 'envelope_file', 'calibration_file')}
-        on_robot = hardware_tasks()
-        if p['task'] not in on_robot:
-            raise ValueError('task must be one of %s, got %r' % (on_robot, p['task']))
         self.task = p['task']
         self._state = task_entry(self.task).state
         self.hw = task_entry(self.task).hardware_side()
@@ -203,27 +178,12 @@ def main(args=None) -> int:
     if not allowed and not waiver_given(sys.argv if args is None else args):
         print('hardware_node: %s' % exposure, file=sys.stderr)
         return 2
-    rclpy.init(args=args)
-    holder = {}
 
-    def stop_arm():                         # the deadline's last resort: the arm halts
-        if holder.get('node') is not None and holder['node'].service is not None:
-            holder['node'].service.arm.stop()
-    exit_deadline(rclpy.ok, name='hardware_node', last_resort=stop_arm)
-    node, rc = None, 0
-    try:
-        node = holder['node'] = HardwareNode()
-        serve(node, rclpy.get_global_executor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, OSError, RobotFault, RuntimeError) as exc:
-        print('hardware_node: %s' % exc, file=sys.stderr)
-        rc = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return rc
+    def stop_arm(node):                     # the deadline's last resort: the arm halts
+        if node.service is not None:
+            node.service.arm.stop()
+    return base_node.main(HardwareNode, args, last_resort=stop_arm,
+                          bad_input=base_node.BAD_INPUT + (RobotFault, RuntimeError))
 
 
 if __name__ == '__main__':

@@ -28,9 +28,10 @@ simulator a policy learns pushes the robot would never finish (a door yanked at
 
 What the stop means for learning (:meth:`lifespan_sim.tasks.Task.stop_outcome`): a failed
 execution, terminal (the arm has halted and the operator must clear it: no state follows),
-with the task reward ``T lo - (t - 1) hi - (hi - lo)`` at step t ([lo, hi] bounds the
-reward of a step that does not end the episode), so a stopped
-execution returns less than any completed one for every method; the life reward is the
+with a task reward below what completing would return: below any completed execution for
+the door (``T lo - (t - 1) hi - (hi - lo)`` at step t, [lo, hi] bounding the reward of a
+step that does not end the episode), below holding still from the stop for Object-Moving
+(:meth:`lifespan_sim.tasks.ObjectMovingTask.stop_outcome`); the life reward is the
 paper's, paid on success only, so none.
 """
 

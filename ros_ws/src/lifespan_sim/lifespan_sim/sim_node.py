@@ -9,22 +9,21 @@ object pose (``~/object_pose``, Object-Moving) or the door and handle angles
 (``~/door_state``, a JointState with ``door_hinge`` and ``door_handle``, Door-Opening).
 """
 
-import dataclasses
 import os
+import sys
 
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from lifespan_interfaces.msg import LoadSamples
 from lifespan_interfaces.srv import ResetEpisode, StepEpisode
+from lifespan_sim.sim_parameters import sim_config, sim_node_parameters, TASK
 from lifespan_sim.sim_service import SimService
-from lifespan_sim.tasks import task_entry, task_names
+from lifespan_sim.tasks import task_entry
 from lifespan_sim.ur5e import JOINTS
+from lifespan_tools import base_node
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.messages import history_to_msgs, set_history, state_message, STATE_TYPES
-from lifespan_tools.shutdown import exit_deadline, serve
 from lifespan_tools.tool import load_tool
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -54,80 +53,16 @@ def fill_step_response(reply, response, flat_loads: bool = False) -> bool:
     return True
 
 
-def _range(lo: float, hi: float, text: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=text, read_only=True, floating_point_range=[
-        FloatingPointRange(from_value=float(lo), to_value=float(hi))])
-
-
 class SimNode(Node):
     """ROS adapter of the simulated task (see the module docstring)."""
 
     def __init__(self, **kwargs):
         super().__init__('sim_node', **kwargs)
-        ro = ParameterDescriptor(read_only=True)
-        self.declare_parameter('task', 'object_moving', ParameterDescriptor(
-            description=' | '.join(task_names()), read_only=True))
-        task = self.get_parameter('task').value
-        entry = task_entry(task)            # ValueError naming the registered tasks
-        config_cls, env_cls = entry.config_class(), entry.env_class()
-        rand_cls = type(config_cls().randomization)
-        randomized = tuple(f.name for f in dataclasses.fields(rand_cls))
-        self.task = task
-        self.declare_parameter('tool', 'tool1', ParameterDescriptor(
-            description='built-in tool id or tool YAML path; may be set between episodes'))
-        self.declare_parameter('seed', 0, ro)
-        self.declare_parameter('gui', False, ParameterDescriptor(
-            description='pybullet GUI window (needs a display)', read_only=True))
-        defaults = config_cls()
-        dr = defaults.randomization
-        self.declare_parameter('control_period_s', 0.0, _range(
-            0.0, 2.0, "control period (s); 0 = the task's own (Object-Moving 0.25 s, "
-            'Door-Opening 0.5 s)'))
-        self.declare_parameter('physics_hz', defaults.physics_hz,
-                               _range(60.0, 2000.0, 'physics rate (Hz)'))
-        self.declare_parameter('loads_from', defaults.loads_from, ParameterDescriptor(
-            description="contacts | wrench: the step's loads from the simulator's contacts, "
-                        'or rebuilt from the flange F/T readings at 500 Hz (what the robot '
-                        'measures)', read_only=True))
-        self.declare_parameter('wrench_noise', defaults.wrench_noise, ParameterDescriptor(
-            description="with loads_from=wrench: the UR5e F/T sensor's datasheet noise and "
-                        'bias', read_only=True))
-        self.declare_parameter('wrench_smooth_hz', defaults.wrench_smooth_hz, _range(
-            0.0, 250.0, 'with loads_from=wrench: low-pass on the wrench before the contacts '
-            'are rebuilt (Hz; 0 = none)'))
-        self.declare_parameter('wrench_line_hz', defaults.wrench_line_hz, _range(
-            0.0, 250.0, 'with wrench_noise: longer low-pass that places the line of action '
-            "and the force's direction (Hz; 0 = from wrench_smooth_hz)"))
-        self.declare_parameter('envelope', defaults.envelope, ParameterDescriptor(
-            description="the robot's safety envelope holds in the sim (a force over its "
-                        'limit or a command outside it ends the episode)', read_only=True))
-        self.declare_parameter('envelope_file', defaults.envelope_file, ParameterDescriptor(
-            description="safety envelope YAML ('' = the shipped one, hardware_node's too)",
-            read_only=True))
-        for name in randomized:
-            lo, hi = getattr(dr, name)
-            self.declare_parameter(name + '_min', lo, _range(0.0, 100.0, name + ' low'))
-            self.declare_parameter(name + '_max', hi, _range(0.0, 100.0, name + ' high'))
-        tunable = entry.rules.node_parameters
-        for name, (lo, hi, text) in tunable.items():
-            self.declare_parameter(name, getattr(defaults, name), _range(lo, hi, text))
-        p = {n: self.get_parameter(n).value for n in (
-            'tool', 'seed', 'gui', 'control_period_s', 'physics_hz', 'loads_from',
-            'wrench_noise', 'wrench_smooth_hz', 'wrench_line_hz', 'envelope',
-            'envelope_file')}
-        rand = rand_cls(*[(self.get_parameter(n + '_min').value,
-                           self.get_parameter(n + '_max').value) for n in randomized])
-        base = config_cls(physics_hz=p['physics_hz'], randomization=rand,
-                          loads_from=p['loads_from'], wrench_noise=p['wrench_noise'],
-                          wrench_smooth_hz=p['wrench_smooth_hz'],
-                          wrench_line_hz=p['wrench_line_hz'], envelope=p['envelope'],
-                          envelope_file=p['envelope_file'])
-        if p['control_period_s'] > 0.0:
-            base = dataclasses.replace(base, control_period_s=p['control_period_s'])
-        if tunable:
-            base = dataclasses.replace(base, **{
-                name: self.get_parameter(name).value for name in tunable})
-        self._config_for = lambda tool: dataclasses.replace(base, tool=tool)
+        task = base_node.declare(self, [TASK])['task']     # the rest depend on it
+        entry = task_entry(task)
+        self.task, env_cls = task, entry.env_class()
+        p = base_node.declare(self, sim_node_parameters(entry)[1:])
+        self._config_for = sim_config(entry, p)
         self._env_cls, self._gui = env_cls, bool(p['gui'])
         if p['gui'] and not os.environ.get('DISPLAY'):
             raise ValueError('gui=true needs a display (DISPLAY is not set)')
@@ -260,21 +195,10 @@ class SimNode(Node):
         return super().destroy_node()
 
 
-def main(args=None):
-    """Run sim_node until shut down."""
-    rclpy.init(args=args)
-    exit_deadline(rclpy.ok, name='sim_node')
-    node = None
-    try:
-        node = SimNode()
-        serve(node, rclpy.get_global_executor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    """Run sim_node until shut down; a bad parameter: one line, exit 2."""
+    return base_node.main(SimNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
