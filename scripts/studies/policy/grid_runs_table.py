@@ -6,9 +6,12 @@ One row per run that has an evaluation (``OUT/eval/<run>.json``): the training s
 evaluation's success, mean and median RUL and how many trials broke the tool in one
 execution. Markdown on standard output.
 
-Usage::
+With ``--forces`` the envelope's columns (stops, peak flange force, L with its interval)
+and the factors ours / baseline per seed. Usage::
 
     env/run.sh python scripts/studies/policy/grid_runs_table.py docs/results/grid_e2500
+    env/run.sh python scripts/studies/policy/grid_runs_table.py docs/results/grid_envelope \
+        --forces --window 250
 """
 
 import argparse
@@ -41,10 +44,39 @@ def rows(folder: pathlib.Path, window: int):
                       'method': label(c), 'shares': shares,
                       'episodes': episodes, 'steps': steps, 'success': s['success_rate'],
                       'mean': s['rul_mean'], 'median': s['rul_median'],
-                      'broke': s['broke_in_one_execution'], 'trials': s['trials']})
+                      'broke': s['broke_in_one_execution'], 'trials': s['trials'],
+                      'stops': s.get('envelope_stops'), 'peak': s.get('peak_force_median_n'),
+                      'peak_max': s.get('peak_force_max_n'), 'life': s.get('life_executions'),
+                      'life_low': s.get('life_low'), 'life_high': s.get('life_high')})
     order = {'ours': 0, 'baseline': 1, 'static': 2, 'torque': 3}
     found.sort(key=lambda r: (r['task'], r['tool'], r['seed'], order.get(r['method'], 9)))
     return found
+
+
+def print_forces(found, window: int) -> None:
+    """Print the runs with the envelope's columns, then ours / baseline per seed."""
+    print('| task | tool | seed | method | training success per %d episodes | eval success '
+          '| envelope stops | peak force, median / max (N) | mean RUL | median RUL | L (90%%) |'
+          % window)
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
+    for r in found:
+        print('| %s | %s | %d | %s | %s | %.2f | %d | %.0f / %.0f | %.3g | %.3g | %.3g '
+              '(%.3g-%.3g) |' % (
+                  r['task'], r['tool'], r['seed'], r['method'],
+                  ', '.join('%.2f' % x for x in r['shares']), r['success'], r['stops'],
+                  r['peak'], r['peak_max'], r['mean'], r['median'], r['life'],
+                  r['life_low'], r['life_high']))
+    by = {}
+    for r in found:
+        by.setdefault((r['task'], r['tool'], r['seed']), {})[r['method']] = r
+    print('\n| task | tool | seed | ours / baseline, mean RUL | median RUL | L |')
+    print('|---|---|---|---|---|---|')
+    for (task, tool, seed), m in sorted(by.items()):
+        if 'ours' in m and 'baseline' in m:
+            o, b = m['ours'], m['baseline']
+            print('| %s | %s | %d | %.3gx | %.3gx | %.3gx |' % (
+                task, tool, seed, o['mean'] / b['mean'], o['median'] / b['median'],
+                o['life'] / b['life']))
 
 
 def main(argv=None) -> int:
@@ -52,12 +84,18 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('folder', type=pathlib.Path)
     parser.add_argument('--window', type=int, default=500, help='episodes per training window')
+    parser.add_argument('--forces', action='store_true',
+                        help="the envelope's columns (stops, peak force, L) and the factors")
     args = parser.parse_args(argv)
+    found = rows(args.folder, args.window)
+    if args.forces:
+        print_forces(found, args.window)
+        return 0
     print('| task | tool | seed | method | training success per %d episodes | episodes '
           '(steps) | eval success | mean RUL | median RUL | broke in one execution |'
           % args.window)
     print('|---|---|---|---|---|---|---|---|---|---|')
-    for r in rows(args.folder, args.window):
+    for r in found:
         print('| %s | %s | %d | %s | %s | %d (%d) | %.2f | %.3g | %.3g | %d of %d |' % (
             r['task'], r['tool'], r['seed'], r['method'],
             ', '.join('%.2f' % x for x in r['shares']), r['episodes'], r['steps'],
