@@ -177,23 +177,20 @@ class FeaNode(Node):
         return super().destroy_node()
 
 
-def main(args=None) -> int:
-    """Run fea_node until shut down; a bad parameter: one line, exit 2."""
-    nodes = []
-
-    def build():
-        nodes.append(FeaNode())
-        return nodes[-1]
-    build.__name__ = FeaNode.__name__
-    rc = base_node.main(build, args)
-    if nodes and nodes[0].warming_up():
+def _leave_warm_up(node, rc: int) -> None:
+    """Exit at once if a warm-up is still running (after the node is shut down)."""
+    if node.warming_up():
         # The warm-up is inside a tool's preparation (meshing, influence factors), which
         # cannot be interrupted; its cache files are written atomically, so the process
         # leaves it behind instead of waiting for it (tens of seconds on a busy machine).
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(rc)
-    return rc
+
+
+def main(args=None) -> int:
+    """Run fea_node until shut down; a bad parameter: one line, exit 2."""
+    return base_node.main(FeaNode, args, on_exit=_leave_warm_up)
 
 
 if __name__ == '__main__':

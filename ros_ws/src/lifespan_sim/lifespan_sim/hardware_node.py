@@ -65,9 +65,8 @@ class HardwareNode(Node):
             raise ValueError(exposure)
         (self.get_logger().warning if exposure.startswith('WAIVER') else
          self.get_logger().info)(exposure)
-        self.task = p['task']
-        self._state = task_entry(self.task).state
-        self.hw = task_entry(self.task).hardware_side()
+        self.task, entry = p['task'], task_entry(p['task'])
+        self._state, self.hw = entry.state, entry.hardware_side()
         envelope = SafetyEnvelope.from_yaml(p['envelope_file'] or shipped_envelope())
         self.why, self.service = '', None
         if p['fake_robot']:

@@ -65,8 +65,7 @@ def sim_config(entry: TaskSpec, values: Dict) -> Callable:
     rand = rand_cls(*[(values[f.name + '_min'], values[f.name + '_max'])
                       for f in dataclasses.fields(rand_cls)])
     fields = {f.name for f in dataclasses.fields(cls)}
-    config = {k: v for k, v in values.items()
-              if k in fields and k not in NODE_ONLY and k != 'randomization'}
+    config = {k: v for k, v in values.items() if k in fields and k not in NODE_ONLY}
     if values['control_period_s'] > 0.0:
         config['control_period_s'] = values['control_period_s']
     base = cls(randomization=rand, **config)

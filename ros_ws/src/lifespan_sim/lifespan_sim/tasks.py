@@ -417,8 +417,7 @@ def make_task(name: str, **config) -> Tuple[Task, object]:
 
 def make_task_env(name: str, render_mode=None, **config):
     """Return the pybullet env of task ``name`` with config fields ``config``."""
-    entry = task_entry(name)
-    return entry.env_class()(entry.config_class()(**config), render_mode=render_mode)
+    return task_entry(name).make_env(render_mode, **config)
 
 
 register(TaskSpec(

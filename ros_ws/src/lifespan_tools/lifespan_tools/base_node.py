@@ -86,7 +86,8 @@ def spin_in_thread(node) -> ThreadedSpin:
 
 def main(node_cls, args=None, work: Optional[Callable] = None,
          bad_input: Tuple[type, ...] = BAD_INPUT,
-         last_resort: Optional[Callable] = None) -> int:
+         last_resort: Optional[Callable] = None,
+         on_exit: Optional[Callable] = None) -> int:
     """
     Run one node as a process; return its exit code.
 
@@ -97,6 +98,8 @@ def main(node_cls, args=None, work: Optional[Callable] = None,
     :param bad_input: exceptions that mean a bad parameter or input: one line, exit 2.
     :param last_resort: ``last_resort(node)`` if the exit deadline is reached (e.g. stop
         the arm).
+    :param on_exit: ``on_exit(node, rc)`` once the context is shut down, if the node was
+        built.
     """
     rclpy.init(args=args)
     holder = {'node': None}
@@ -124,4 +127,6 @@ def main(node_cls, args=None, work: Optional[Callable] = None,
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if on_exit is not None and node is not None:
+        on_exit(node, rc)
     return rc

@@ -74,21 +74,17 @@ def check(params: Sequence[Param], values: Dict) -> None:
         raise ValueError('; '.join(problems))
 
 
-def add_arguments(parser: argparse.ArgumentParser, params: Sequence[Param],
-                  defaults: Optional[Dict] = None) -> None:
+def add_arguments(parser: argparse.ArgumentParser, params: Sequence[Param]) -> None:
     """
     Add one option per parameter: ``--name`` with its type, default, choices and help.
 
-    A bool parameter whose default is false becomes a flag (``store_true``). ``defaults``
-    overrides a parameter's default on the command line only.
+    A bool parameter whose default is false becomes a flag (``store_true``).
     """
-    defaults = defaults or {}
     for p in params:
-        default = defaults.get(p.name, p.default)
         if isinstance(p.default, bool):
             if p.default:
                 raise ValueError('%s: a true bool is no command-line flag' % p.name)
             parser.add_argument(p.option, action='store_true', help=p.description)
             continue
-        parser.add_argument(p.option, type=type(p.default), default=default,
+        parser.add_argument(p.option, type=type(p.default), default=p.default,
                             choices=p.allowed() or None, help=p.description)
