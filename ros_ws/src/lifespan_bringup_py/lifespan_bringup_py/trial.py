@@ -30,7 +30,10 @@ logged on a line of its own (``{"event": ...}``), is neither an execution nor a 
 failure, never closes a trial, and is handed to ``recover(event)`` (the operator clears
 the fault and the runner calls hardware_node's ``~/clear_fault``, or puts the object
 back) before the next attempt. ``max_events_in_row`` events without an execution between
-them stop the trial (resumable).
+them stop the trial (resumable).  A robot fault's loads (the sim gives them: a force stop
+after a push) are added to the ledger all the same, under the id ``EVENT_ID_BASE`` plus
+the event's number: the tool felt them. With no ``recover`` (``lifespan-trial
+--unattended``, for the sim, whose next reset starts afresh) the next attempt follows.
 """
 
 from dataclasses import asdict, dataclass
@@ -40,6 +43,11 @@ import pathlib
 from typing import Callable, Dict, List, Optional
 
 import numpy as np
+
+
+#: Ledger ids of the attempts a robot fault ended (their loads wore the tool): this plus
+#: the event's number in the log; executions have ids 1, 2, ...
+EVENT_ID_BASE = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -198,6 +206,11 @@ def run_trial(execute: Callable[[], Dict], log: TrialLog, rule: FailureRule = Fa
         if 'event' in result:
             events_in_row += 1
             result['before_execution'] = len(log.rows) + 1
+            history = result.pop('history', None)
+            if record is not None and history is not None:
+                # A stopped attempt loaded the tool too: its damage goes in the ledger,
+                # under an id of its own (resumable like an execution's).
+                result.update(record(history, EVENT_ID_BASE + len(log.events) + 1))
             log.event(result)
             if progress is not None:
                 progress('%s (not an execution): %s' % (result['event'],

@@ -56,8 +56,11 @@ def execution(env, sac, with_history: bool = False):
             peak = max(peak, float(info.get('peak_force_n', np.linalg.norm(wrench[:3]))))
             done = terminated or truncated
         if info.get('robot_fault'):
-            return {'event': 'robot_fault', 'message': info.get('transport_error', ''),
-                    'steps': steps}
+            fault = {'event': 'robot_fault', 'steps': steps, 'peak_force_n': peak,
+                     'message': info.get('transport_error') or info.get('envelope_stop', '')}
+            if with_history and 'transport_error' not in info:
+                fault['history'] = env.unwrapped.load_history()   # the tool felt it
+            return fault
         row = {'success': bool(info.get('task_success', False)), 'steps': steps,
                'peak_force_n': peak}
         if 'transport_error' in info:
@@ -130,6 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--checkpoint')
     parser.add_argument('--log', help='trial log (JSON lines); resumed if it exists')
     parser.add_argument('--method', default='', help="for the report ('' = the checkpoint's)")
+    parser.add_argument('--tool', default='',
+                        help='the tool mounted, as the ledger records it (built-in id or tool '
+                             "YAML path; '' = the checkpoint's training tool), e.g. "
+                             'tool1_notched for a policy trained on tool1')
     parser.add_argument('--record', default='', help="fea_node's record_execution service")
     parser.add_argument('--clear-fault', default='',
                         help="hardware_node's clear_fault service (e.g. "
@@ -139,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--drop-fraction', type=float, default=0.5)
     parser.add_argument('--window', type=int, default=5)
     parser.add_argument('--ask-operator', action='store_true')
+    parser.add_argument('--unattended', action='store_true',
+                        help='nobody clears a robot fault (the sim: its next reset starts '
+                             'afresh): faults are logged and the next attempt follows')
     parser.add_argument('--max-executions', type=int, default=10_000)
     parser.add_argument('--timeout-s', type=float, default=60.0)
     parser.add_argument('--report', nargs='+', metavar='LOG', help='print the table, exit')
@@ -149,7 +159,8 @@ def trial_through_graph(node, args, sac, config: dict, rule: FailureRule) -> str
     """Run the trial of ``args`` through the graph's services from ``node``; its result."""
     from lifespan_interfaces.srv import RecordExecution
     from lifespan_policy.client_node import graph_env
-    p = {'task': config.get('task', 'object_moving'), 'tool': config.get('tool', 'tool1'),
+    p = {'task': config.get('task', 'object_moving'),
+         'tool': args.tool or config.get('tool', 'tool1'),
          'reset_service': 'reset', 'step_service': 'step', 'rul_service': 'estimate_rul',
          'service_timeout_s': args.timeout_s, 'retries': 2}
     env, transport = graph_env(node, p, estimator=False)
@@ -174,10 +185,10 @@ def trial_through_graph(node, args, sac, config: dict, rule: FailureRule) -> str
         clear = node.create_client(Trigger, args.clear_fault)
         if not clear.wait_for_service(timeout_sec=args.timeout_s):
             raise RuntimeError('no service %s' % args.clear_fault)
+    recover = None if args.unattended else fault_clearer(
+        clear, args.timeout_s, say=lambda line: print(line, file=sys.stderr))
     return run_trial(execution(env, sac, record is not None), log, rule, confirm,
-                     record, lambda line: print(line, file=sys.stderr),
-                     fault_clearer(clear, args.timeout_s,
-                                   say=lambda line: print(line, file=sys.stderr)))
+                     record, lambda line: print(line, file=sys.stderr), recover)
 
 
 @command('lifespan-trial')

@@ -123,3 +123,32 @@ def test_the_report_gives_the_damage_at_failure_and_the_a_that_makes_it_one(tmp_
     assert '| 1.25 ± 0.75 |' in row
     # Geometric mean of a0 x 0.5 and a0 x 2.0 is a0; the spread is log10(2) = 0.30 dex.
     assert ('| %.3g (± 0.30 dex) |' % a0) in row
+
+
+def test_a_stopped_attempts_loads_go_in_the_ledger_under_an_id_of_their_own(tmp_path):
+    """An envelope stop is not an execution, but the tool felt it: the ledger gets it."""
+    from lifespan_bringup_py.trial import EVENT_ID_BASE
+    attempts = iter([{'success': True, 'history': 'h1'},
+                     {'event': 'robot_fault', 'message': 'force 93 N', 'history': 'h2'},
+                     {'event': 'start_refused', 'message': 'object not put back'},
+                     {'success': True, 'history': 'h3'}])
+    recorded, recovered = [], []
+
+    def record(history, execution_id):
+        recorded.append((history, execution_id))
+        return {'accumulated_damage': 0.1 * len(recorded)}
+    log = TrialLog(tmp_path / 't.jsonl', describe(task='object_moving', tool='tool1'))
+    s = run_trial(lambda: next(attempts), log, FailureRule(max_executions=2), record=record,
+                  recover=recovered.append)
+    assert recorded == [('h1', 1), ('h2', EVENT_ID_BASE + 1), ('h3', 2)]
+    assert [r['execution'] for r in log.rows] == [1, 2]
+    assert s['robot_faults'] == 1 and s['refused_starts'] == 1
+    again = TrialLog(tmp_path / 't.jsonl')
+    assert again.events[0]['accumulated_damage'] == pytest.approx(0.2)
+    assert 'history' not in again.events[0]
+    assert [e['event'] for e in recovered] == ['robot_fault', 'start_refused']
+    # Unattended (the sim): nothing is asked, the next attempt follows.
+    attempts2 = iter([{'event': 'robot_fault', 'message': 'x'}, {'success': True}])
+    log2 = TrialLog(tmp_path / 'u.jsonl', describe(task='object_moving', tool='tool1'))
+    assert run_trial(lambda: next(attempts2), log2, FailureRule(max_executions=1),
+                     recover=None)['successful_executions'] == 1

@@ -159,6 +159,31 @@ def read_trial_log(path, tool_loader) -> FailedTrial:
 
     :param tool_loader: ``tool_loader(tool) -> Tool``, for the file's (a, b).
     """
+    description, rows, broken = _read_log(path)
+    if not broken:
+        raise ValueError('%s: the tool did not break in this trial (no "broken" line)' % path)
+    return _trial(path, description, len(rows), _damage(path, rows), tool_loader, '')
+
+
+def anchored_trial(path, tool_loader, executions: int) -> FailedTrial:
+    """
+    Return the :class:`FailedTrial` of a log whose tool is known to break after ``executions``.
+
+    For an anchor measured elsewhere: e.g. the paper's real tool broke after 844
+    executions, and this log holds the sim's damage ledger over some executions of the
+    same policy. The damage at failure is the log's mean damage per execution times
+    ``executions`` (the log may be shorter or longer than that; it need not have broken).
+    """
+    if isinstance(executions, bool) or not isinstance(executions, int) or executions < 1:
+        raise ValueError('executions must be an integer >= 1, got %r' % (executions,))
+    description, rows, _ = _read_log(path)
+    damage = _damage(path, rows) / len(rows) * executions
+    return _trial(path, description, executions, damage, tool_loader,
+                  ' (broke after %d elsewhere)' % executions)
+
+
+def _read_log(path):
+    """Return (description, execution rows, broken reason) of a trial log."""
     description, rows, broken = {}, [], ''
     lines = [line for line in pathlib.Path(path).read_text().split('\n') if line.strip()]
     for number, line in enumerate(lines):
@@ -174,14 +199,22 @@ def read_trial_log(path, tool_loader) -> FailedTrial:
             broken = entry['broken']
         elif 'execution' in entry:
             rows.append(entry)
-    if not broken:
-        raise ValueError('%s: the tool did not break in this trial (no "broken" line)' % path)
+    return description, rows, broken
+
+
+def _damage(path, rows) -> float:
+    """Return the ledger's accumulated damage after the log's last execution."""
     damage = rows[-1].get('accumulated_damage') if rows else None
     if damage is None:
         raise ValueError('%s: no accumulated damage in the log: run the trial with the '
                          "damage ledger (fea_node's record_execution)" % path)
+    return float(damage)
+
+
+def _trial(path, description, executions, damage, tool_loader, note) -> FailedTrial:
     tool = description.get('tool', 'tool1')
     material = tool_loader(tool).material
-    label = '%s %s %s' % (tool, description.get('method', '?'), pathlib.Path(path).name)
-    return FailedTrial(len(rows), float(damage), material.basquin_a, material.basquin_b,
-                       label, tool)
+    label = '%s %s %s%s' % (tool, description.get('method', '?'), pathlib.Path(path).name,
+                            note)
+    return FailedTrial(executions, damage, material.basquin_a, material.basquin_b, label,
+                       tool)

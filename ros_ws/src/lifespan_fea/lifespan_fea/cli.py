@@ -86,7 +86,10 @@ def cmd_bench(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    trials = [calibrate.read_trial_log(p, load_tool) for p in args.logs]
+    if args.broke_after is not None:
+        trials = [calibrate.anchored_trial(p, load_tool, args.broke_after) for p in args.logs]
+    else:
+        trials = [calibrate.read_trial_log(p, load_tool) for p in args.logs]
     for t in trials:
         print('%-40s %5d executions, summed damage %.3g, a for D = 1: %.3g, S_eq %.3g MPa'
               % (t.label, t.executions, t.damage, t.fitted_a, t.equivalent_range / 1e6))
@@ -137,6 +140,10 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument('logs', nargs='+', help='lifespan-trial logs (JSON lines)')
     cal.add_argument('-o', '--output', help='materials YAML to write')
     cal.add_argument('--name', default='calibrated', help='material name in the file')
+    cal.add_argument('--broke-after', type=int, metavar='N',
+                     help='the tool of these logs broke after N executions elsewhere (e.g. '
+                          "the paper's 844 on the real robot): each log's damage per "
+                          'execution times N; the logs need not have broken')
     cal.add_argument('--base-tool', help="tool whose material's other values are kept "
                                          "(default: the first log's tool)")
     cal.set_defaults(func=cmd_calibrate)

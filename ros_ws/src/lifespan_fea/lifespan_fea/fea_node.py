@@ -4,7 +4,10 @@ fea_node: the ``estimate_rul`` service (and ``~/record_execution`` for the damag
 A thin adapter: messages become a :class:`~lifespan_tools.history.LoadHistory`, the
 :class:`~lifespan_fea.service.RulService` answers, and the answer becomes a message with
 every float converted explicitly (a wrong Python type aborts the process with these
-wheels). After each answer the damage map is published as a MarkerArray.
+wheels). After each answer the damage map is published as a MarkerArray. After each
+recorded execution ``~/tool_broken`` (std_msgs/Bool, transient local: a late subscriber
+gets the last one) says whether some element's accumulated damage has reached 1: a sim
+whose ``tool_broken_topic`` names it breaks its tool from the next episode on.
 """
 
 import dataclasses
@@ -24,7 +27,8 @@ import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.node import Node
-from std_msgs.msg import ColorRGBA
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from std_msgs.msg import Bool, ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 #: Each parameter's description: the ``:param:`` entries of FeaServiceConfig's docstring.
@@ -60,6 +64,8 @@ class FeaNode(Node):
         self.add_on_set_parameters_callback(
             self.guard.parameters(self._refuse_changes, SetParametersResult))
         self.markers = self.create_publisher(MarkerArray, '~/damage_markers', 1)
+        self.tool_broken = self.create_publisher(Bool, '~/tool_broken', QoSProfile(
+            depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_service(EstimateRul, 'estimate_rul', self.guard.service(self._on_estimate))
         self.create_service(RecordExecution, '~/record_execution',
                             self.guard.service(self._on_record))
@@ -140,6 +146,9 @@ class FeaNode(Node):
         response.broken = bool(reply.broken)
         response.weakest_point = Point(x=float(reply.weakest_point[0]),
                                        y=float(reply.weakest_point[1]), z=0.0)
+        if reply.success:
+            # Before the reply: a client that resets the sim on the reply finds it broken.
+            self.tool_broken.publish(Bool(data=bool(reply.broken)))
         return response
 
     def _publish_markers(self, model, damage: np.ndarray) -> None:

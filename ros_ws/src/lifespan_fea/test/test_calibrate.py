@@ -4,7 +4,7 @@ import json
 import math
 
 from lifespan_fea.bench import sliding_history
-from lifespan_fea.calibrate import calibrate, FailedTrial, read_trial_log
+from lifespan_fea.calibrate import anchored_trial, calibrate, FailedTrial, read_trial_log
 from lifespan_fea.cli import main as fea_cli
 from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_tools.tool import load_tool, TOOLS_DIR
@@ -89,3 +89,32 @@ def test_bad_trials_are_refused_with_the_reason(tmp_path):
     with pytest.raises(ValueError, match='no failed trials'):
         calibrate([])
     assert fea_cli(['calibrate', str(tmp_path / 'a.jsonl')]) == 2
+
+
+def test_an_anchor_measured_elsewhere_scales_the_logs_damage_per_execution(tmp_path):
+    """
+    Scale a log's damage per execution to an anchor's count (--broke-after N).
+
+    A log of 100 executions, 2e-6 damage each under a = 1e62 (b = 8), for a tool known to
+    break after 844: D(844) = 1.688e-3, so a = 1e62 * 1.688e-3.
+    """
+    log = _log(tmp_path / 'anchor.jsonl', 'tool1_notched', [2e-6 * (k + 1) for k in range(100)],
+               broken=False)
+    trial = anchored_trial(log, load_tool, 844)
+    assert trial.executions == 844
+    assert trial.damage == pytest.approx(844 * 2e-6, rel=1e-12)
+    assert trial.fitted_a == pytest.approx(1e62 * 1.688e-3, rel=1e-9)
+    assert 'broke after 844 elsewhere' in trial.label
+    out = tmp_path / 'm.yaml'
+    assert fea_cli(['calibrate', str(log), '--broke-after', '844', '--name', 'asa',
+                    '-o', str(out)]) == 0
+    material = load_tool('tool1_notched', out).material
+    assert material.basquin_a == pytest.approx(1.688e59, rel=1e-9)
+    assert material.basquin_b == 8.0
+    # At that a, the log's executions add 2e-6 / 1.688e-3 each: 844 of them sum to 1.
+    assert 844 * 2e-6 * 1e62 / material.basquin_a == pytest.approx(1.0, rel=1e-9)
+    with pytest.raises(ValueError, match='integer >= 1'):
+        anchored_trial(log, load_tool, 0)
+    with pytest.raises(ValueError, match='accumulated damage'):
+        anchored_trial(_log(tmp_path / 'none.jsonl', 'tool1', []), load_tool, 844)
+    assert fea_cli(['calibrate', str(log), '--broke-after', '0']) == 2

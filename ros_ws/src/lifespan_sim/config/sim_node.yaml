@@ -9,6 +9,7 @@ sim_node:
     physics_hz: 240.0
     envelope: true            # the robot's safety envelope holds in the sim
     envelope_file: ''         # '' = config/safety_envelope.yaml, hardware_node's too
+    tool_broken_topic: ''     # e.g. /fea_node/tool_broken: the ledger breaks the tool; '' = never
     tool_friction_min: 0.2
     tool_friction_max: 0.4
     floor_friction_min: 0.4

@@ -197,6 +197,9 @@ class ToolTaskEnv(gym.Env):
     #: :meth:`_guard_floor`); False: always on (the reference of the tests). Read when
     #: the env is built.
     floor_guard = True
+    #: The tool is broken (set with :meth:`UR5eWithTool.set_tool_broken`, e.g. by
+    #: sim_node from a damage ledger): it touches nothing.
+    tool_broken = False
 
     def __init__(self, tool: str, physics_hz: float, render_mode: Optional[str] = None,
                  gui: bool = False):

@@ -127,6 +127,21 @@ class UR5eWithTool:
             moment += m * (r_t.T @ (com - p_t))
         return MassProperties(mass, moment / mass)
 
+    def set_tool_broken(self, broken: bool) -> None:
+        """
+        Break the tool (True: it touches nothing any more, and shows dark red) or mend it.
+
+        A broken tool is modelled as lost whole: its collisions go, so it pushes nothing
+        and takes no load. The stub a real tool leaves on the mount and the mass that
+        falls off are not modelled. Bullet's defaults for a dynamic link (group 1, mask
+        all) are restored on mending.
+        """
+        group, mask = (0, 0) if broken else (1, -1)
+        rgba = (0.35, 0.05, 0.05, 0.4) if broken else (0.85, 0.45, 0.1, 1.0)
+        for link in self.tool_links:
+            self.client.setCollisionFilterGroupMask(self.body, link, group, mask)
+            self.client.changeVisualShape(self.body, link, rgbaColor=rgba)
+
     def set_tool_friction(self, mu: float) -> None:
         """Set the lateral friction coefficient of the tool."""
         for link in self.tool_links:

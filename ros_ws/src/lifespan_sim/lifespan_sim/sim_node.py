@@ -25,7 +25,9 @@ from lifespan_tools.messages import history_to_msgs, set_history, state_message,
 from lifespan_tools.tool import load_tool
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 
 
 def fill_step_response(reply, response, flat_loads: bool = False) -> bool:
@@ -83,6 +85,10 @@ class SimNode(Node):
         self.state_pub = self.create_publisher(STATE_TYPES[entry.state.kind],
                                                entry.state.topic, 10)
         self.loads_pub = self.create_publisher(LoadSamples, '~/tool_loads', 10)
+        if p['tool_broken_topic']:
+            self.create_subscription(
+                Bool, p['tool_broken_topic'], self._on_tool_broken,
+                QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_service(ResetEpisode, 'reset', self.guard.service(self._on_reset))
         self.create_service(StepEpisode, 'step', self.guard.service(self._on_step))
         self.get_logger().info('sim_node serving: %s with %s' % (
@@ -147,6 +153,12 @@ class SimNode(Node):
                 else:
                     self.get_logger().info('tool is now %s (any episode in progress ended)'
                                            % param.value)
+
+    def _on_tool_broken(self, msg) -> None:
+        if bool(msg.data) != self.sim.tool_broken:
+            self.get_logger().warning('the tool is %s (from the next episode on)'
+                                      % ('broken' if msg.data else 'mended'))
+        self.sim.tool_broken = bool(msg.data)
 
     def _on_reset(self, request, response):
         ok, message, obs = self.sim.reset(int(request.seed))

@@ -18,7 +18,7 @@ from lifespan_tools.params import Param
 TASK = Param('task', 'object_moving', 'the task (its rules, scene and state topic)',
              choices=task_names)
 #: what sim_node reads itself, not the config
-NODE_ONLY = ('task', 'tool', 'seed', 'gui', 'control_period_s')
+NODE_ONLY = ('task', 'tool', 'seed', 'gui', 'control_period_s', 'tool_broken_topic')
 
 
 def sim_node_parameters(entry: TaskSpec) -> Tuple[Param, ...]:
@@ -47,6 +47,9 @@ def sim_node_parameters(entry: TaskSpec) -> Tuple[Param, ...]:
               'force over its limit or a command outside it ends the episode)'),
         Param('envelope_file', d.envelope_file, "safety envelope YAML ('' = the shipped "
               "one, hardware_node's too)"),
+        Param('tool_broken_topic', '', 'std_msgs/Bool topic that breaks the tool (e.g. '
+              "fea_node's /fea_node/tool_broken from its damage ledger): from the next "
+              "reset on, a broken tool touches nothing; '' = the tool never breaks"),
     ]
     for f in dataclasses.fields(d.randomization):
         lo, hi = getattr(d.randomization, f.name)

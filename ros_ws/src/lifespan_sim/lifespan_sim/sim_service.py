@@ -52,6 +52,9 @@ class SimService:
         self._rng = np.random.default_rng(seed)
         self._ready = False
         self._why_none = 'no environment'
+        #: The tool is broken (a damage ledger said so): every episode from the next reset
+        #: on runs with it broken (:meth:`UR5eWithTool.set_tool_broken`); False mends it.
+        self.tool_broken = False
         #: Held by every request and by :meth:`use`: a swap never meets a step halfway.
         self.lock = threading.RLock()
 
@@ -79,6 +82,7 @@ class SimService:
         try:
             if seed < 0:
                 seed = int(self._rng.integers(0, 2 ** 31 - 1))
+            self._apply_tool_state()
             obs, _ = self.env.reset(seed=int(seed))
             observation = _finite(obs, 'observation')
         except ENV_ERRORS as exc:
@@ -86,6 +90,15 @@ class SimService:
             return False, 'reset failed: %s: %s' % (type(exc).__name__, exc), []
         self._ready = True
         return True, '', observation
+
+    def _apply_tool_state(self) -> None:
+        """Break or mend the env's tool when :attr:`tool_broken` differs from it."""
+        # Only on a change: each collision-filter call re-sorts Bullet's pairs, and at
+        # every reset it would part episodes of equal seeds (see BaseEnv.floor_guard).
+        broken = bool(self.tool_broken)
+        if getattr(self.env, 'tool_broken', False) != broken:
+            self.env.robot.set_tool_broken(broken)
+            self.env.tool_broken = broken
 
     def step(self, action) -> StepReply:
         """Apply one action; misuse gives ``success=False`` and a reason."""
