@@ -207,3 +207,52 @@ def test_the_cycle_check_finds_a_cycle_through_a_function(tmp_path):
     (pkg / 'c.py').write_text('import toy.a\n')
     (pkg / 'd.py').write_text('from toy import a\n')
     assert cycles(module_graph([(pkg, 'toy')])) == [['toy.a', 'toy.b', 'toy.c']]
+
+
+def visits(fn, *args, **kwargs):
+    """
+    Count, per module file, the times control comes into it from another file.
+
+    A call into a file and a return into it from a callee in another file both count;
+    the dict maps each file name to ``(calls, returns from lifespan_fea modules)``.
+    """
+    import collections
+    import sys
+    calls, returns = collections.Counter(), collections.Counter()
+
+    def path(frame):
+        return pathlib.Path(frame.f_code.co_filename) if frame is not None else None
+
+    def profile(frame, event, arg):
+        back = frame.f_back
+        if back is None or path(back) == path(frame):
+            return
+        if event == 'call':
+            calls[path(frame).name] += 1
+        elif event == 'return' and path(frame).parent.name == 'lifespan_fea':
+            returns[path(back).name] += 1
+    sys.setprofile(profile)
+    try:
+        fn(*args, **kwargs)
+    finally:
+        sys.setprofile(None)
+    return {name: (calls[name], returns[name]) for name in set(calls) | set(returns)}
+
+
+@pytest.mark.parametrize('full_map', [False, True])
+def test_one_history_through_estimate_rul_returns_to_rul_py_at_most_twice(tmp_path, full_map):
+    """The FEA fast path takes the history once: search and bounds never call the model."""
+    from lifespan_fea.bench import sliding_history
+    from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
+    for config in (FeaConfig(), FeaConfig(model='plate')):
+        model = ToolModel.from_id('tool1', config, cache_dir=tmp_path)
+        history = sliding_history()
+        reference = estimate_rul(model, history, full_map=full_map)
+        seen = visits(estimate_rul, model, history, full_map=full_map)
+        assert seen['rul.py'] == (1, 2), seen['rul.py']
+        # The model is entered only from rul.py: once (with its own helpers' returns).
+        assert seen['tool_model.py'][0] == 1
+        if not full_map:
+            assert seen['search.py'][0] >= 1 and seen['bounds.py'][0] >= 1
+        again = estimate_rul(model, history, full_map=full_map)
+        assert (again.rul, again.weakest_element) == (reference.rul, reference.weakest_element)

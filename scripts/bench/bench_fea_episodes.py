@@ -72,7 +72,8 @@ def per_episode_ms(fn, histories, repeat: int = 3):
 def never_tightening(model):
     """Return a history's RUL by the same exact search with the interval bounds never used."""
     def estimate(history):
-        weakest = search.max_element_damage(model, history, tighten_above=10 ** 12)
+        loads = model.episode_loads(history)
+        weakest = search.max_element_damage(loads, tighten_above=10 ** 12)
         return float(rul_from_damage(np.array([weakest.damage]))[0])
     return estimate
 

@@ -26,12 +26,16 @@ range and total variation into a bound on its Miner damage:
 
 - :func:`interval_bounds` works from the conditioned nodal loads, by interval arithmetic
   over time segments: tighter, at a cost that grows with the elements bounded.
+
+Both take the history as an :class:`~lifespan_fea.element_measure.EpisodeLoads` (its
+contacts, placement, conditioned loads and measure), not the tool model.
 """
 
 from typing import NamedTuple
 
 from lifespan_fea.banded import banded_product, in_blocks
 from lifespan_fea.damage import bound_from_extent
+from lifespan_fea.element_measure import ElementMeasure, EpisodeLoads
 from lifespan_fea.fea import edge_shape, Placement
 from lifespan_tools.history import LoadHistory
 import numpy as np
@@ -63,14 +67,14 @@ def unique_rows(a: np.ndarray):
     return ordered[new], inverse
 
 
-def node_sets(model, placed: Placement) -> NodeSets:
+def node_sets(measure: ElementMeasure, placed: Placement) -> NodeSets:
     """Group the contacts by the node set they load; each set's gain at every element."""
     live = placed.weights != 0.0
     keys, of_contact = unique_rows(np.sort(np.where(live, placed.nodes, -1), axis=1))
     touched = np.unique(placed.nodes[live])
-    node_gain = model.basis.node_gain(touched)
+    node_gain = measure.basis.node_gain(touched)
     pos = np.searchsorted(touched, np.where(keys >= 0, keys, touched[0]))
-    gain = np.zeros((len(keys), model.mesh.n_elements))
+    gain = np.zeros((len(keys), measure.n_elements))
     for slot in range(keys.shape[1]):
         valid = keys[:, slot] >= 0
         if valid.any():
@@ -160,11 +164,11 @@ def path_coefficients(steps: Steps, placed: Placement, force: np.ndarray,
     return per_set, per_edge
 
 
-def variation_bound(model, history: LoadHistory, placed: Placement, sets: NodeSets,
-                    strength: np.ndarray) -> np.ndarray:
+def variation_bound(measure: ElementMeasure, history: LoadHistory, placed: Placement,
+                    sets: NodeSets, strength: np.ndarray) -> np.ndarray:
     """Bound (E,) on each element's total variation of the raw (unconditioned) series."""
     n_t = history.n_samples
-    be = model.mesh.boundary_edges
+    be = measure.mesh.boundary_edges
     steps = classify_steps(history, placed, be)
     # Jump steps: m(t) + m(t+1), i.e. every contact of both samples at its maximum.
     jumps_at = np.zeros(n_t)
@@ -176,30 +180,31 @@ def variation_bound(model, history: LoadHistory, placed: Placement, sets: NodeSe
                                            len(sets.keys), sets.of_contact)
     per_set += path_set
     used = np.nonzero(per_edge.any(axis=1))[0]
-    edge_gain = model.basis.edge_gains(used)
+    edge_gain = measure.basis.edge_gains(used)
     return per_set @ sets.gain + np.einsum('kc,kce->e', per_edge[used], edge_gain)
 
 
-def load_extents(model, history: LoadHistory, placed: Placement):
+def load_extents(loads: EpisodeLoads):
     """
     Bounds (E,) on each element's largest |measure| and total variation, from the contacts.
 
     Of the conditioned series (the conditioning adds at most 2 max to the variation).
     """
-    n_e = model.mesh.n_elements
+    history, placed, measure = loads.history, loads.placed, loads.measure
+    n_e = measure.n_elements
     if len(placed.nodes) == 0:
         return np.zeros(n_e), np.zeros(n_e)
-    sets = node_sets(model, placed)
+    sets = node_sets(measure, placed)
     fxy = history.force[:, :2]
     strength = np.hypot(fxy[:, 0], fxy[:, 1]) * np.abs(placed.weights).sum(axis=1)
     hi = peak_bound(history, sets, strength)
-    tv = variation_bound(model, history, placed, sets, strength)
-    if not model.config.conditioning.raw:
+    tv = variation_bound(measure, history, placed, sets, strength)
+    if loads.conditioned:
         tv = tv + 2.0 * hi
     return hi, tv
 
 
-def bending_extents(model, bend, rows: np.ndarray):
+def bending_extents(measure: ElementMeasure, bend, rows: np.ndarray):
     """
     Bounds (E,) on the largest |measure| and the total variation of the bending stress.
 
@@ -209,29 +214,28 @@ def bending_extents(model, bend, rows: np.ndarray):
     gives both. The stress of a face is membrane plus or minus bending, so each of its
     bounds is at most the sum of the two.
     """
-    n_e = model.mesh.n_elements
+    n_e = measure.n_elements
     if bend.shape[1] == 0:
         return np.zeros(n_e), np.zeros(n_e)
     b = np.asarray(bend.toarray() if sp.issparse(bend) else bend, dtype=float)
-    gain = model.basis.row_gains(rows)                                   # (k, E)
+    gain = measure.basis.row_gains(rows)                                   # (k, E)
     hi = np.abs(b).max(axis=0) @ gain
     tv = np.abs(np.diff(b, axis=0)).sum(axis=0) @ gain
     return hi, tv
 
 
-def extent_bounds(model, hi: np.ndarray, tv: np.ndarray) -> np.ndarray:
+def extent_bounds(loads: EpisodeLoads, hi: np.ndarray, tv: np.ndarray) -> np.ndarray:
     """Turn the extents into damage bounds (E,) (range: 2 max signed, max von Mises)."""
-    signed = model.config.measure != 'von_mises'
-    return bound_from_extent(hi, 2.0 * hi if signed else hi, tv, model.tool.material,
-                             model.config.damage)
+    return bound_from_extent(hi, 2.0 * hi if loads.measure.signed else hi, tv,
+                             loads.material, loads.damage)
 
 
-def load_bounds(model, history: LoadHistory, placed: Placement) -> np.ndarray:
+def load_bounds(loads: EpisodeLoads) -> np.ndarray:
     """Upper bounds (E,) on every element's damage from the contacts (see module doc)."""
-    return extent_bounds(model, *load_extents(model, history, placed))
+    return extent_bounds(loads, *load_extents(loads))
 
 
-def linear_quantities(model, rows: np.ndarray, elements: np.ndarray):
+def linear_quantities(measure: ElementMeasure, rows: np.ndarray, elements: np.ndarray):
     """
     Per basis row, every stress quantity the interval bound needs, linear in the loads.
 
@@ -240,13 +244,13 @@ def linear_quantities(model, rows: np.ndarray, elements: np.ndarray):
     element (ell . sigma; NaN functionals inside give 0), then, for the ``inside`` elements,
     the Mohr centre, (sxx - syy) / 2 and sxy.
     """
-    n_all, n_e = model.mesh.n_elements, len(elements)
+    n_all, n_e = measure.n_elements, len(elements)
     if n_e == n_all:                                        # all of them, in order
-        comp = model.basis.table[rows].reshape(len(rows), 3, n_e)             # (r, 3, E)
+        comp = measure.basis.table[rows].reshape(len(rows), 3, n_e)           # (r, 3, E)
     else:
         cols = np.concatenate([elements, n_all + elements, 2 * n_all + elements])
-        comp = model.basis.table[np.ix_(rows, cols)].reshape(len(rows), 3, n_e)
-    ell = model.functionals[elements]
+        comp = measure.basis.table[np.ix_(rows, cols)].reshape(len(rows), 3, n_e)
+    ell = measure.functionals[elements]
     inside = np.nonzero(np.isnan(ell[:, 0]))[0]
     ci = comp[:, :, inside]
     g = np.concatenate([np.einsum('rce,ec->re', comp, np.nan_to_num(ell)),
@@ -255,10 +259,9 @@ def linear_quantities(model, rows: np.ndarray, elements: np.ndarray):
     return g, inside
 
 
-def interval_bounds(model, wmat, rows: np.ndarray, segment: int = 16,
-                    elements=None, bending=None) -> np.ndarray:
+def interval_bounds(loads: EpisodeLoads, segment: int = 16, elements=None) -> np.ndarray:
     """
-    Upper bounds on every element's damage from the (conditioned) nodal loads ``wmat``.
+    Upper bounds on every element's damage from the (conditioned) nodal loads.
 
     Interval arithmetic over time segments of ``segment`` samples, without computing any
     stress history. Over a segment each basis row's load lies in [mid - rad, mid + rad], so
@@ -269,37 +272,41 @@ def interval_bounds(model, wmat, rows: np.ndarray, segment: int = 16,
     sxy. The total variation is at most sum_r TV(W[:, r]) |g[r]| (|dc| + |d(sxx - syy)/2|
     + |dsxy| inside). Only for the signed measures (von Mises: +inf, no bound).
 
+    The loads are the membrane ones (``loads.membrane``); with ``loads.bending`` (the
+    plate) the bound is of the worse face, membrane plus or minus bending (the intervals
+    of the two add, per face).
+
     :param elements: the elements to bound (default: all); the result has one per element.
-    :param bending: ``(B, rows)``, the plate loads: then the bound is of the worse face,
-        membrane plus or minus bending (the intervals of the two add, per face).
     """
-    el = (np.arange(model.mesh.n_elements) if elements is None
+    measure = loads.measure
+    el = (np.arange(measure.n_elements) if elements is None
           else np.asarray(elements, dtype=np.int64))
     n_e = len(el)
-    if model.config.measure == 'von_mises':
+    if not measure.signed:
         return np.full(n_e, np.inf)
-    parts = [(wmat, rows)] + ([bending] if bending is not None else [])
-    intervals = [_intervals(model, w, r, el, segment) for w, r in parts]
+    parts = [loads.membrane] + ([loads.bending] if loads.bending is not None else [])
+    intervals = [_intervals(measure, w, r, el, segment) for w, r in parts]
     intervals = [x for x in intervals if x is not None]
     if not intervals:
         return np.zeros(n_e)
-    inside = np.nonzero(np.isnan(model.functionals[el, 0]))[0]
+    inside = np.nonzero(np.isnan(measure.functionals[el, 0]))[0]
     (centre, spread, var), more = intervals[0], intervals[1:]
     if not more:
-        return _bound_of_intervals(model, centre - spread, centre + spread, var, n_e, inside)
+        return _bound_of_intervals(loads, centre - spread, centre + spread, var, n_e, inside)
     b_centre, b_spread, b_var = more[0]
-    faces = [_bound_of_intervals(model, centre + sign * b_centre - (spread + b_spread),
+    faces = [_bound_of_intervals(loads, centre + sign * b_centre - (spread + b_spread),
                                  centre + sign * b_centre + (spread + b_spread), var + b_var,
                                  n_e, inside) for sign in (1.0, -1.0)]
     return np.maximum(*faces)
 
 
-def _intervals(model, wmat, rows: np.ndarray, el: np.ndarray, segment: int):
+def _intervals(measure: ElementMeasure, wmat, rows: np.ndarray, el: np.ndarray,
+               segment: int):
     """Per segment, the centre and spread of each linear quantity, and its variation."""
     w = np.asarray(wmat.toarray() if sp.issparse(wmat) else wmat, dtype=float)
     if w.shape[1] == 0:
         return None
-    g, _ = linear_quantities(model, rows, el)
+    g, _ = linear_quantities(measure, rows, el)
     blocks = in_blocks(w, segment)
     w_hi, w_lo = blocks.max(axis=1), blocks.min(axis=1)
     g_abs = np.abs(g)
@@ -310,7 +317,8 @@ def _intervals(model, wmat, rows: np.ndarray, el: np.ndarray, segment: int):
     return centre, spread, var
 
 
-def _bound_of_intervals(model, lo, hi, var, n_e: int, inside: np.ndarray) -> np.ndarray:
+def _bound_of_intervals(loads: EpisodeLoads, lo, hi, var, n_e: int,
+                        inside: np.ndarray) -> np.ndarray:
     """Damage bounds from the intervals of the measure (outline) and Mohr quantities."""
     n_in = len(inside)
     top, bottom, tv = hi[:, :n_e].max(axis=0), lo[:, :n_e].min(axis=0), var[:n_e].copy()
@@ -327,4 +335,4 @@ def _bound_of_intervals(model, lo, hi, var, n_e: int, inside: np.ndarray) -> np.
     scale = 1.0 + 1e-9
     big = np.maximum(np.abs(top), np.abs(bottom))
     return bound_from_extent(top + 1e-12 * big, (top - bottom) * scale + 1e-12 * big,
-                             tv * scale + 1e-12 * big, model.tool.material, model.config.damage)
+                             tv * scale + 1e-12 * big, loads.material, loads.damage)

@@ -6,74 +6,26 @@ zero ends) -> FEA stress history -> stress measure (:mod:`measure`: signed surfa
 stress) -> rainflow -> Basquin / Miner -> element RUL -> tool RUL
 (eta* = min_i (1 / D_i - 1)).
 
-:class:`ToolModel` holds everything that is computed once per tool and mesh (mesh, load
-mapper, unit-load response basis, cached on disk); :func:`estimate_rul` is the per-episode
-call: the exact maximum damage by :mod:`search`, which computes the stress history of
-only the few elements whose damage bounds (:mod:`bounds`) could hold the maximum.
-:func:`direct_stress_history` is the reference path (one solve per sample) that the fast
-path must agree with.
-
-Two FEA models (:attr:`FeaConfig.model`): ``plane_stress`` drops every load component
-normal to the plate; ``plate`` adds Kirchhoff bending (:mod:`plate`) from the normal force
-and the moment of a contact's offset from the mid-plane, and each element's damage is that
-of its worse face (membrane + bending at z = +t/2, membrane - bending at z = -t/2). Both
-faces are linear forms of the same response table (:meth:`ToolModel.face_loads`).
+Three parts: the model preparation (:mod:`tool_model`: :class:`ToolModel`, computed once
+per tool and mesh), the per-element measure (:mod:`element_measure`), and here
+:func:`estimate_rul`, the per-episode call: the exact maximum damage by :mod:`search`,
+which computes the stress history of only the few elements whose damage bounds
+(:mod:`bounds`) could hold the maximum. The history is handed over once, as an
+:class:`~lifespan_fea.element_measure.EpisodeLoads`: search and bounds never call back
+into the tool model. :func:`lifespan_fea.reference.direct_stress_history` is the reference
+path (one solve per sample) that the fast path must agree with.
 """
 
-from collections import OrderedDict
-from dataclasses import dataclass, field
-import math
-import pathlib
-import threading
+from dataclasses import dataclass
 from typing import Optional
 
-from lifespan_fea import measure as measures
-from lifespan_fea.banded import banded_product
-from lifespan_fea.conditioning import (apply_conditioning, conditioning_matrix,
-                                       ConditioningConfig)
-from lifespan_fea.damage import all_damage, DamageConfig, rul_from_damage
-from lifespan_fea.fea import LoadMapper, LoadMapperConfig, PlaneStressModel
-from lifespan_fea.mesh import Mesh, mesh_tool, MeshConfig
-from lifespan_fea.modal import natural_frequencies
-from lifespan_fea.plate import PlateModel
-from lifespan_fea.response import cache_key, ResponseBasis
-from lifespan_fea.search import faces, max_element_damage
+from lifespan_fea.search import max_element_damage, weakest_of_map
+from lifespan_fea.tool_model import CONDITIONING_KEPT, FeaConfig, MODELS, ToolModel
 from lifespan_tools.history import LoadHistory
-from lifespan_tools.tool import load_tool, Tool
 import numpy as np
-import scipy.sparse as sp
 
-
-#: Conditioning matrices a tool model keeps (one per distinct set of sample times).
-CONDITIONING_KEPT = 8
-#: The FEA models (:attr:`FeaConfig.model`).
-MODELS = ('plane_stress', 'plate')
-
-
-@dataclass(frozen=True)
-class FeaConfig:
-    """
-    Everything that decides an FEA result besides the tool and the loads.
-
-    :param measure: the stress rainflow counts: ``'signed'`` (surface tangential stress,
-        critical-plane normal stress inside; the default) or ``'von_mises'``.
-    :param model: ``'plane_stress'`` (the loads normal to the plate dropped; the default)
-        or ``'plate'`` (membrane and Kirchhoff bending, the worse face).
-    """
-
-    mesh: MeshConfig = field(default_factory=MeshConfig)
-    loads: LoadMapperConfig = field(default_factory=LoadMapperConfig)
-    damage: DamageConfig = field(default_factory=DamageConfig)
-    conditioning: ConditioningConfig = field(default_factory=ConditioningConfig)
-    measure: str = 'signed'
-    model: str = 'plane_stress'
-
-    def __post_init__(self):
-        if self.measure not in measures.MEASURES:
-            raise ValueError('measure must be one of %s, got %r'
-                             % (measures.MEASURES, self.measure))
-        if self.model not in MODELS:
-            raise ValueError('model must be one of %s, got %r' % (MODELS, self.model))
+__all__ = ['CONDITIONING_KEPT', 'estimate_rul', 'FeaConfig', 'MODELS', 'RulResult',
+           'ToolModel']
 
 
 @dataclass(frozen=True)
@@ -101,311 +53,21 @@ class RulResult:
     out_of_plane_fraction: float
 
 
-class ToolModel:
-    """
-    A tool prepared for fast RUL estimates.
-
-    :param tool: the validated tool.
-    :param config: mesh, load-placement and damage options.
-    :param cache_dir: where unit-load responses are cached (None: no disk cache).
-    :param precompute: compute (or load) the outline responses now.
-    """
-
-    def __init__(self, tool: Tool, config: FeaConfig = FeaConfig(),
-                 cache_dir: Optional[pathlib.Path] = None, precompute: bool = True):
-        self.tool = tool
-        self.config = config
-        self.mesh: Mesh = mesh_tool(tool, config.mesh)
-        self.mapper = LoadMapper(self.mesh, tool.mount, config.loads)
-        self.functionals = measures.outline_functionals(self.mesh)
-        self.stress_points = self.mesh.stress_points
-        #: the Kirchhoff plate (``model: plate``), else None
-        self.plate = (PlateModel(self.mesh, tool.material) if config.model == 'plate'
-                      else None)
-        self.basis = ResponseBasis(self.mesh, lambda: PlaneStressModel(self.mesh, tool.material),
-                                   measures.metrics(self.mesh, config.measure), self.plate)
-        self._frequencies = None
-        self._conditioning = OrderedDict()  # history times -> (C, grid), a few recent
-        self._conditioning_lock = threading.Lock()
-        self.cache_path = None
-        if cache_dir is not None:
-            key = cache_key(tool.content_hash, config.mesh.key(), config.measure,
-                            config.model)
-            self.cache_path = pathlib.Path(cache_dir) / ('%s-%s.npz' % (tool.name, key))
-        self.loaded_from_cache = False
-        self.cache_error = ''
-        if precompute:
-            self.prepare()
-
-    @classmethod
-    def from_id(cls, tool: str, config: FeaConfig = FeaConfig(),
-                cache_dir: Optional[pathlib.Path] = None) -> 'ToolModel':
-        """Build from a built-in id or a tool YAML path."""
-        return cls(load_tool(tool), config, cache_dir)
-
-    def prepare(self) -> None:
-        """
-        Load the outline responses from the cache, or compute and cache them.
-
-        The natural frequencies (the conditioning's cutoff limit) are computed here too, at
-        preparation rather than at the first estimate.
-        """
-        if not self.config.conditioning.raw:
-            self.frequencies_hz
-        if self.cache_path is not None and self.basis.load(self.cache_path):
-            self.loaded_from_cache = True
-            return
-        self.basis.precompute_outline()
-        if self.cache_path is not None:
-            try:
-                self.basis.save(self.cache_path)
-            except OSError as exc:       # an unwritable cache costs time, not the answer
-                self.cache_error = '%s: cannot write the cache: %s' % (self.cache_path, exc)
-
-    @property
-    def frequencies_hz(self) -> np.ndarray:
-        """Return the first three in-plane natural frequencies, Hz (computed once)."""
-        if self._frequencies is None:
-            self._frequencies = natural_frequencies(self.mesh, self.tool.material, 3)
-        return self._frequencies
-
-    @property
-    def cutoff_hz(self) -> float:
-        """Return the low-pass cutoff in use: the configured one, at most f1 / 4."""
-        return float(min(self.config.conditioning.cutoff_hz, 0.25 * self.frequencies_hz[0]))
-
-    def conditioning(self, history: LoadHistory):
-        """
-        Return ``(C, grid)`` of the configured conditioning, or (None, time) if raw.
-
-        ``C`` depends on the sample times only, and an episode's times are the same from
-        one episode to the next (seconds since its start, one per physics substep), so the
-        last few are kept, keyed by the times themselves.
-        """
-        cfg = self.config.conditioning
-        if cfg.raw:
-            return None, history.time
-        key = history.time.tobytes()
-        with self._conditioning_lock:
-            found = self._conditioning.get(key)
-            if found is not None:
-                self._conditioning.move_to_end(key)
-                return found
-        found = conditioning_matrix(history.time, self.cutoff_hz, cfg.resample_hz)
-        with self._conditioning_lock:
-            self._conditioning[key] = found
-            if len(self._conditioning) > CONDITIONING_KEPT:
-                self._conditioning.popitem(last=False)
-        return found
-
-    def forget_conditioning(self) -> None:
-        """Drop the kept conditioning matrices (the next estimate builds its own)."""
-        with self._conditioning_lock:
-            self._conditioning.clear()
-
-    def _contacts(self, history: LoadHistory):
-        """Per-contact nodes (L, 6) and nodal weights (L, 6) (unused slots weigh 0)."""
-        return self.mapper.nodal_weights(history.point[:, :2])
-
-    def load_matrix(self, history: LoadHistory, nodes=None, w=None):
-        """Sparse (T, k) W and the k basis rows it uses: stresses = W @ table[rows]."""
-        if nodes is None:
-            nodes, w = self._contacts(history)
-        dofs = np.concatenate([2 * nodes, 2 * nodes + 1], axis=1)
-        coef = np.concatenate([history.force[:, 0:1] * w, history.force[:, 1:2] * w], axis=1)
-        used = coef != 0.0
-        rows = np.repeat(history.sample, 12).reshape(-1, 12)[used]
-        cols = self.basis.row_index(dofs[used])
-        uniq, local = np.unique(cols, return_inverse=True)
-        mat = sp.csr_matrix((coef[used], (rows, local.reshape(-1))),
-                            shape=(history.n_samples, len(uniq)))
-        return mat, uniq
-
-    def stresses_from(self, w: sp.csr_matrix, rows: np.ndarray, elements=None) -> np.ndarray:
-        """Stress components (3, T, E') = W @ table[rows], for all or the given elements."""
-        n_e = self.mesh.n_elements
-        el = np.arange(n_e) if elements is None else np.asarray(elements, dtype=np.int64)
-        if len(rows) == 0:
-            return np.zeros((3, w.shape[0], len(el)))
-        table = self.basis.table
-        if elements is None:
-            block = table[rows]
-        else:
-            block = table[np.ix_(rows, np.concatenate([el, n_e + el, 2 * n_e + el]))]
-        h = banded_product(w, block)
-        # Columns are [sxx | syy | sxy] per element: a view, no copy.
-        return np.moveaxis(h.reshape(h.shape[0], 3, len(el)), 1, 0)
-
-    def conditioned_load_matrix(self, history: LoadHistory, nodes=None, w=None):
-        """``(C @ W, rows)``: the nodal loads on the conditioned grid (exact by linearity)."""
-        wmat, rows = self.load_matrix(history, nodes, w)
-        c, _ = self.conditioning(history)
-        return (wmat if c is None else (c @ wmat).toarray()), rows
-
-    def plate_load_matrix(self, history: LoadHistory):
-        """
-        Sparse (T, k) B and the k basis rows it uses: the bending loads of the history.
-
-        A force (F_x, F_y, F_z) at (x, y, z) does the work F_z w - z (F_x w_x + F_y w_y) on
-        the plate's deflection w (the fibre through the point turns with the slopes), so
-        its generalised loads are those of the element basis at (x, y). Without a plate
-        (``plane_stress``), or without contacts, B has no columns.
-        """
-        n_t = history.n_samples
-        if self.plate is None or len(history.sample) == 0:
-            return sp.csr_matrix((n_t, 0)), np.zeros(0, dtype=np.int64)
-        pts = history.point[:, :2]
-        element = self.plate.containing_elements(pts)
-        value, grad_x, grad_y = self.plate.shape_functions(element, pts)
-        f, z = history.force, history.point[:, 2:3]
-        coef = value * f[:, 2:3] - z * (grad_x * f[:, 0:1] + grad_y * f[:, 1:2])
-        dofs = self.basis.plate_offset + self.mesh.elements[element]
-        used = coef != 0.0
-        rows = np.repeat(history.sample, 6).reshape(-1, 6)[used]
-        cols = self.basis.row_index(dofs[used])
-        uniq, local = np.unique(cols, return_inverse=True)
-        mat = sp.csr_matrix((coef[used], (rows, local.reshape(-1))), shape=(n_t, len(uniq)))
-        return mat, uniq
-
-    def conditioned_bending_matrix(self, history: LoadHistory):
-        """``(C @ B, rows)``: the plate loads on the conditioned grid."""
-        bend, rows = self.plate_load_matrix(history)
-        c, _ = self.conditioning(history)
-        return (bend if c is None else (c @ bend).toarray()), rows
-
-    def face_loads(self, history: LoadHistory, nodes=None, w=None):
-        """
-        Return the conditioned loads ``[(W, rows)]`` of each face whose damage counts.
-
-        Plane stress: one, the in-plane loads. Plate: the face z = +t/2 and the face
-        z = -t/2 (:func:`~lifespan_fea.search.faces`).
-        """
-        membrane = self.conditioned_load_matrix(history, nodes, w)
-        if self.plate is None:
-            return [membrane]
-        return faces(membrane, self.conditioned_bending_matrix(history))
-
-    def stress_history(self, history: LoadHistory, elements=None,
-                       conditioned: bool = True) -> np.ndarray:
-        """
-        Stress components (3, T', E') at the stress points, via the response basis.
-
-        :param elements: element indices to evaluate (default: all).
-        :param conditioned: on the conditioned grid (default), or one per raw sample.
-        """
-        if conditioned:
-            return self.stresses_from(*self.conditioned_load_matrix(history), elements)
-        return self.stresses_from(*self.load_matrix(history), elements)
-
-    def measure_history(self, history: LoadHistory, elements=None) -> np.ndarray:
-        """
-        Return the series rainflow counts (T', E'), Pa: conditioned, configured measure.
-
-        In the plate model, of the face z = +t/2 (:meth:`face_damage` takes both).
-        """
-        el = np.arange(self.mesh.n_elements) if elements is None else elements
-        return self.measure_from(*self.face_loads(history)[0], el)
-
-    def face_damage(self, history: LoadHistory) -> np.ndarray:
-        """Return every element's damage (E,): of its worse face, every element counted."""
-        n = self.mesh.n_elements
-        material, cfg = self.tool.material, self.config.damage
-        membrane = self.conditioned_load_matrix(history)
-        if self.plate is None:
-            return all_damage(self.measure_from(*membrane, np.arange(n)), material, cfg)
-        series = self.face_series(membrane, self.conditioned_bending_matrix(history),
-                                  np.arange(n))
-        return all_damage(series, material, cfg).reshape(2, n).max(axis=0)
-
-    def measure_from(self, w, rows: np.ndarray, elements: np.ndarray) -> np.ndarray:
-        """
-        Return the configured measure (T, E') of the given elements, from the loads W.
-
-        Equal to ``measure_of(stresses_from(w, rows, elements), elements)``. An outline
-        element's signed measure is linear in the stresses, so its table column
-        (ell . the three components) is formed first: one column per element, not three.
-        """
-        el = np.asarray(elements, dtype=np.int64)
-        ell = self.functionals[el]
-        outline = ~np.isnan(ell[:, 0])
-        if self.config.measure == 'von_mises' or len(rows) == 0 or not outline.any():
-            return self.measure_of(self.stresses_from(w, rows, el), el)
-        # Outline elements first, then the interior: contiguous blocks of the result.
-        order = np.argsort(~outline, kind='stable')
-        n_out = int(outline.sum())
-        out = np.empty((w.shape[0], len(el)))
-        n, table, eo = self.mesh.n_elements, self.basis.table, el[order[:n_out]]
-        g = sum(table[np.ix_(rows, k * n + eo)] * self.functionals[eo, k] for k in range(3))
-        out[:, :n_out] = banded_product(w, g)
-        if n_out < len(el):
-            inner = el[order[n_out:]]
-            out[:, n_out:] = self.measure_of(self.stresses_from(w, rows, inner), inner)
-        if np.any(order != np.arange(len(el))):
-            out = out[:, np.argsort(order)]
-        return out
-
-    def face_series(self, membrane, bending, elements: np.ndarray) -> np.ndarray:
-        """
-        Return the measure (T, 2 E') of the faces z = +t/2 (first E') and z = -t/2.
-
-        Equal to ``measure_from`` of each face's loads (:func:`~lifespan_fea.search.faces`),
-        but the membrane and the bending stress are computed once for both faces.
-        """
-        el = np.asarray(elements, dtype=np.int64)
-        n_t, n = membrane[0].shape[0], len(el)
-        out = np.empty((n_t, 2, n))
-        linear = ~np.isnan(self.functionals[el, 0])
-        if self.config.measure == 'von_mises':
-            linear[:] = False
-        if linear.any():
-            eo = el[linear]
-            m, b = self.measure_from(*membrane, eo), self.measure_from(*bending, eo)
-            out[:, 0, linear], out[:, 1, linear] = m + b, m - b
-        if not linear.all():
-            inner = el[~linear]
-            m, b = self.stresses_from(*membrane, inner), self.stresses_from(*bending, inner)
-            out[:, 0, ~linear] = self.measure_of(m + b, inner)
-            out[:, 1, ~linear] = self.measure_of(m - b, inner)
-        return out.reshape(n_t, 2 * n)
-
-    def measure_of(self, s: np.ndarray, elements=None) -> np.ndarray:
-        """Return the configured measure (T, E') of stress components (3, T, E')."""
-        ell = self.functionals if elements is None else self.functionals[elements]
-        return measures.series(s, ell, self.config.measure)
-
-
-def direct_stress_history(model: ToolModel, history: LoadHistory,
-                          conditioned: bool = True) -> np.ndarray:
-    """
-    Compute stresses (3, T', E) the reference way: each sample's load vector, solved.
-
-    The conditioning (when asked for) is applied to the stresses, one solve per raw sample:
-    independent of the fast path's conditioning of the nodal loads.
-    """
-    fea = model.basis.model
-    f = np.zeros((fea.n_dof, history.n_samples))
-    for t in range(history.n_samples):
-        sel = history.sample == t
-        if np.any(sel):
-            f[:, t] = fea.load_vector(model.mapper, history.point[sel, :2],
-                                      history.force[sel, :2])
-    u = fea.solve(f)
-    s = fea.stresses(u).transpose(0, 2, 1)                      # (3, T, E)
-    c, _ = model.conditioning(history) if conditioned else (None, None)
-    return s if c is None else apply_conditioning(c, s, axis=1)
-
-
 def estimate_rul(model: ToolModel, history: LoadHistory, full_map: bool = False) -> RulResult:
-    """RUL of the tool under one episode's load history (exact; see :mod:`damage`)."""
+    """
+    RUL of the tool under one episode's load history (exact; see :mod:`damage`).
+
+    The history goes to the model once (:meth:`ToolModel.episode_loads`, or every
+    element's damage with ``full_map``) and to the search once: control comes back here
+    twice.
+    """
     if full_map:
         dmg = model.face_damage(history)
-        weakest = int(np.argmax(dmg)) if np.any(dmg > 0) else -1
-        d_max = float(dmg[weakest]) if weakest >= 0 else 0.0
-        n_rf = int(np.sum(dmg > 0))
+        found = weakest_of_map(dmg)
     else:
         dmg = None
-        d_max, weakest, n_rf = max_element_damage(model, history)
-    rul = float(rul_from_damage(np.array([d_max]))[0]) if d_max > 0 else math.inf
-    point = (tuple(float(v) for v in model.stress_points[weakest]) if weakest >= 0
-             else (0.0, 0.0))
-    return RulResult(rul, d_max, weakest, point, dmg, n_rf, history.planar_fraction_dropped())
+        found = max_element_damage(model.episode_loads(history))
+    point = (tuple(float(v) for v in model.stress_points[found.element])
+             if found.element >= 0 else (0.0, 0.0))
+    return RulResult(found.rul, found.damage, found.element, point, dmg, found.n_rainflow,
+                     history.planar_fraction_dropped())

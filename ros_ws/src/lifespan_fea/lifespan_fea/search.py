@@ -13,12 +13,13 @@ bending loads (:func:`~lifespan_fea.bounds.bending_extents`), then the interval 
 the worse face.
 """
 
+import math
 from typing import NamedTuple
 
 from lifespan_fea.bounds import (bending_extents, extent_bounds, interval_bounds, load_bounds,
                                  load_extents)
-from lifespan_fea.damage import max_damage
-from lifespan_tools.history import LoadHistory
+from lifespan_fea.damage import max_damage, rul_from_damage
+from lifespan_fea.element_measure import EpisodeLoads
 import numpy as np
 import scipy.sparse as sp
 
@@ -39,33 +40,46 @@ def faces(membrane, bending):
 
 
 class Weakest(NamedTuple):
-    """The search's answer: the weakest element's damage and how much work it took."""
+    """The search's answer: the weakest element, its damage and RUL, the work it took."""
 
     damage: float
     element: int
     n_rainflow: int
+    #: the tool's RUL under the history, 1 / D - 1 (+inf when nothing is damaged)
+    rul: float
+
+
+def weakest(damage: float, element: int, n_rainflow: int) -> Weakest:
+    """Return the :class:`Weakest` of an element's damage (its RUL computed)."""
+    rul = float(rul_from_damage(np.array([damage]))[0]) if damage > 0 else math.inf
+    return Weakest(float(damage), int(element), int(n_rainflow), rul)
+
+
+def weakest_of_map(element_damage: np.ndarray) -> Weakest:
+    """Return the :class:`Weakest` of every element's damage (rainflow ran on each)."""
+    if not np.any(element_damage > 0):
+        return weakest(0.0, -1, 0)
+    worst = int(np.argmax(element_damage))
+    return weakest(element_damage[worst], worst, int(np.sum(element_damage > 0)))
 
 
 class _Search:
     """The best damage found so far, and the evaluation of candidate elements."""
 
-    def __init__(self, model, wmat, rows: np.ndarray, bounds: np.ndarray, bending=None):
-        self.model = model
-        self.wmat, self.rows, self.bounds = wmat, rows, bounds
-        #: the plate loads ``(B, rows)``: then an element's damage is its worse face's
-        self.bending = bending
+    def __init__(self, loads: EpisodeLoads, bounds: np.ndarray):
+        self.loads, self.bounds = loads, bounds
         self.best, self.element, self.n_rainflow = 0.0, -1, 0
 
     def evaluate(self, elements: np.ndarray) -> None:
         """Compute these elements' damage exactly (rainflow only where it could win)."""
-        m = self.model
-        # Outline elements first: the order :meth:`ToolModel.measure_from` computes in.
+        loads, m = self.loads, self.loads.measure
+        # Outline elements first: the order :meth:`ElementMeasure.measure_from` computes in.
         elements = elements[np.argsort(np.isnan(m.functionals[elements, 0]), kind='stable')]
-        if self.bending is None:
-            series = m.measure_from(self.wmat, self.rows, elements)
+        if loads.bending is None:
+            series = m.measure_from(*loads.membrane, elements)
         else:                       # both faces: columns [z = +t/2 | z = -t/2]
-            series = m.face_series((self.wmat, self.rows), self.bending, elements)
-        d, e, visited = max_damage(series, m.tool.material, m.config.damage, self.best)
+            series = m.face_series(loads.membrane, loads.bending, elements)
+        d, e, visited = max_damage(series, loads.material, loads.damage, self.best)
         self.n_rainflow += visited
         if e >= 0:
             self.best, self.element = d, int(elements[e % len(elements)])
@@ -76,35 +90,33 @@ class _Search:
 
     def tighten(self, elements: np.ndarray) -> np.ndarray:
         """Tighten these elements' bounds; return them, the most promising first."""
-        tight = interval_bounds(self.model, self.wmat, self.rows, elements=elements,
-                                bending=self.bending)
+        tight = interval_bounds(self.loads, elements=elements)
         order = np.argsort(-tight, kind='stable')
         elements = elements[order]
         self.bounds[elements] = np.minimum(self.bounds[elements], tight[order])
         return elements
 
 
-def max_element_damage(model, history: LoadHistory, first_batch: int = 8,
+def max_element_damage(loads: EpisodeLoads, first_batch: int = 8,
                        tighten_above: int = 400) -> Weakest:
     """
-    Exact (D_max, element, n_rainflow) of a history on a :class:`~lifespan_fea.rul.ToolModel`.
+    Exact (D_max, element, n_rainflow) of one history's loads on a tool.
 
+    :param loads: the history as :meth:`lifespan_fea.tool_model.ToolModel.episode_loads`
+        gives it.
     :param first_batch: elements evaluated before any pruning (the highest bounds).
     :param tighten_above: tighten the bounds (signed measures) when more elements than this
         still beat the first batch's best; the tightening costs in proportion to them.
     """
-    placed = model.mapper.place(history.point[:, :2])
-    membrane = model.conditioned_load_matrix(history, placed.nodes, placed.weights)
-    if model.plate is None:
-        search = _Search(model, *membrane, load_bounds(model, history, placed))
-        _prune(search, first_batch, tighten_above)
-        return Weakest(search.best, search.element, search.n_rainflow)
-    bending = model.conditioned_bending_matrix(history)
-    hi, tv = load_extents(model, history, placed)
-    hi_b, tv_b = bending_extents(model, *bending)
-    search = _Search(model, *membrane, extent_bounds(model, hi + hi_b, tv + tv_b), bending)
+    if loads.bending is None:
+        bounds = load_bounds(loads)
+    else:
+        hi, tv = load_extents(loads)
+        hi_b, tv_b = bending_extents(loads.measure, *loads.bending)
+        bounds = extent_bounds(loads, hi + hi_b, tv + tv_b)
+    search = _Search(loads, bounds)
     _prune(search, first_batch, tighten_above)
-    return Weakest(search.best, search.element, search.n_rainflow)
+    return weakest(search.best, search.element, search.n_rainflow)
 
 
 def _prune(search: _Search, first_batch: int, tighten_above: int) -> None:
@@ -114,7 +126,7 @@ def _prune(search: _Search, first_batch: int, tighten_above: int) -> None:
     if len(order):
         search.evaluate(order[:first_batch])
     rest = search.contenders(order[first_batch:])
-    if len(rest) > tighten_above and search.model.config.measure != 'von_mises':
+    if len(rest) > tighten_above and search.loads.measure.signed:
         rest = search.contenders(search.tighten(rest))
         if len(rest) > first_batch:         # the most promising first: a higher best
             search.evaluate(rest[:first_batch])

@@ -3,7 +3,7 @@
 from lifespan_fea.banded import (active_columns, banded_product, BLOCK, in_blocks,
                                  MAX_ACTIVE_SHARE)
 from lifespan_fea.bench import sliding_history
-from lifespan_fea.rul import direct_stress_history
+from lifespan_fea.reference import direct_stress_history
 import numpy as np
 import pytest
 import scipy.sparse as sp

@@ -5,7 +5,8 @@ import math
 from lifespan_fea.bench import sliding_history
 from lifespan_fea.bounds import interval_bounds, load_bounds
 from lifespan_fea.damage import all_damage
-from lifespan_fea.rul import direct_stress_history, estimate_rul, ToolModel
+from lifespan_fea.reference import direct_stress_history
+from lifespan_fea.rul import estimate_rul, ToolModel
 from lifespan_tools.history import HistoryError, LoadHistory
 from lifespan_tools.tool import parse_tool, TOOLS_DIR
 import numpy as np
@@ -154,8 +155,7 @@ def test_every_damage_bound_holds_on_adversarial_histories(tool1_model, cache_di
         measure=measure, conditioning=ConditioningConfig(mode=mode)), cache_dir=cache_dir)
     for _ in range(4):
         history = _edge_walk(model, rng)
-        placed = model.mapper.place(history.point[:, :2])
-        bounds = load_bounds(model, history, placed)
+        bounds = load_bounds(model.episode_loads(history))
         exact = all_damage(model.measure_history(history), model.tool.material)
         assert exact.max() > 0
         assert np.all(bounds >= exact), np.max(exact / np.where(bounds > 0, bounds, 1e-300))
@@ -174,16 +174,15 @@ def test_the_series_interval_bound_holds_on_adversarial_histories(tool1_model, c
     inside = np.isnan(model.functionals[:, 0])
     for _ in range(4):
         history = _edge_walk(model, rng)
-        placed = model.mapper.place(history.point[:, :2])
-        wmat, rows = model.conditioned_load_matrix(history, placed.nodes, placed.weights)
+        loads = model.episode_loads(history)
         exact = all_damage(model.measure_history(history), model.tool.material)
         for segment in (1, 5, 16, 64):
-            bounds = interval_bounds(model, wmat, rows, segment)
+            bounds = interval_bounds(loads, segment)
             assert np.all(bounds >= exact), (segment, np.max(
                 exact / np.where(bounds > 0, bounds, 1e-300)))
         # It prunes: far fewer elements than the whole mesh can beat the maximum.
         assert (exact[inside] > 0).any()
-        assert np.sum(interval_bounds(model, wmat, rows) > exact.max()) < 0.5 * len(exact)
+        assert np.sum(interval_bounds(loads) > exact.max()) < 0.5 * len(exact)
 
 
 def test_signed_stress_counts_a_press_pull_reversal_in_full(tool1_model):
