@@ -101,11 +101,7 @@ def test_each_package_declares_what_it_imports_from_the_project():
 #: Functions of the packages still over MAX_LINES (issue: a newcomer's project), with their
 #: length today: none may grow, none may join, and one made short must leave this list.
 MAX_LINES = 60
-KNOWN_LONG = {
-    'lifespan_bringup_py/lifespan_bringup_py/orchestrator.py:_one_process': 76,
-    'lifespan_sim/lifespan_sim/hardware/fake_rtde.py:control': 91,
-    'lifespan_tools/lifespan_tools/tool.py:parse_tool': 88,
-}
+KNOWN_LONG: dict = {}
 
 
 def long_functions():

@@ -293,81 +293,8 @@ class Graph:
     # -- one process, one executor ----------------------------------------------------
 
     def _one_process(self):
-        config = self.config
-        context = Context()
-        rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO,
-                   domain_id=int(self.environment[discovery.DOMAIN_VAR]))
-        executor = executor_for(config, context)
-        self.nodes = nodes = {}
-        spin_error: List[BaseException] = []
-        worker: Dict[str, object] = {}
-        helper = Node('lifespan_bringup', context=context, namespace=config.namespace or None)
-        spinner = threading.Thread(target=self._spin, args=(executor, spin_error), daemon=True)
-
-        def alive():
-            if spin_error:
-                raise NodeDied('the executor stopped: %r' % spin_error[0])
-            present = set(executor.get_nodes())
-            for kind, node in nodes.items():
-                try:
-                    with node.handle:       # InvalidHandle once the node is destroyed
-                        pass
-                except InvalidHandle:
-                    present.discard(node)
-                if node not in present:
-                    raise NodeDied('%s is gone from the graph (destroyed)' % kind)
-
-        def build(kind):
-            params = [Parameter(n, value=v) for n, v in self.parameters[kind].items()]
-            try:
-                node = node_class(kind)(context=context, namespace=config.namespace or None,
-                                        parameter_overrides=params)
-            except Exception as exc:    # noqa: B902 - a node refusing its parameters
-                raise NodeDied('%s did not start: %s' % (kind, exc)) from exc
-            nodes[kind] = node
-            executor.add_node(node)
-
-        def start():
-            for kind in config.servers:
-                build(kind)
-            spinner.start()
-            # The helper is not spun (its readiness check reads the ROS graph, as in
-            # processes mode): its parameter services would only add to the executor's
-            # wait set at every call of the run.
-            _ready(helper, config.services(), config.ready_timeout_s, self._or_stop(alive))
-            self.log('%s: %s ready (one process)' % (config.name, ', '.join(config.servers)))
-            if config.worker:
-                build(config.worker)
-                worker['thread'] = threading.Thread(
-                    target=self._work, args=(nodes[config.worker], worker), daemon=True)
-                worker['thread'].start()
-
-        def finished():
-            thread = worker.get('thread')
-            if thread is None or thread.is_alive():
-                return False
-            if 'error' in worker:
-                raise NodeDied('%s failed: %s' % (config.worker, worker['error']))
-            return True
-
-        def stop():
-            context.try_shutdown()      # pending calls end at once; the worker returns
-            thread = worker.get('thread')
-            if thread is not None:
-                thread.join(timeout=max(STOP_S - 1.5, 0.5))
-            executor.shutdown(timeout_sec=1.0)
-            if spinner.is_alive():
-                spinner.join(timeout=1.0)
-            for node in list(nodes.values()) + [helper]:
-                try:
-                    node.destroy_node()
-                except Exception as exc:  # noqa: B902 - the rest must still go
-                    self.log('destroying %s: %s' % (node.get_name(), exc))
-            if thread is not None and thread.is_alive():
-                self.log('%s did not stop within %.1f s' % (config.worker, STOP_S))
-                return False
-            return True
-        return start, alive, finished, stop
+        graph = _OneProcess(self)
+        return graph.start, graph.alive, graph.finished, graph.stop
 
     @staticmethod
     def _spin(executor, errors) -> None:
@@ -497,3 +424,94 @@ def _die_with_parent() -> None:
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except OSError:
         pass
+
+
+class _OneProcess:
+    """The nodes of a one-process graph in one context and executor: start, watch, stop."""
+
+    def __init__(self, graph: 'Graph'):
+        self.graph, self.config = graph, graph.config
+        self.context = context = Context()
+        rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO,
+                   domain_id=int(graph.environment[discovery.DOMAIN_VAR]))
+        self.executor = executor_for(self.config, context)
+        graph.nodes = self.nodes = {}
+        self.spin_error: List[BaseException] = []
+        self.worker: Dict[str, object] = {}
+        self.helper = Node('lifespan_bringup', context=context,
+                           namespace=self.config.namespace or None)
+        self.spinner = threading.Thread(target=graph._spin,
+                                        args=(self.executor, self.spin_error), daemon=True)
+
+    def alive(self) -> None:
+        """Raise NodeDied if the executor stopped or a node left the graph."""
+        if self.spin_error:
+            raise NodeDied('the executor stopped: %r' % self.spin_error[0])
+        present = set(self.executor.get_nodes())
+        for kind, node in self.nodes.items():
+            try:
+                with node.handle:       # InvalidHandle once the node is destroyed
+                    pass
+            except InvalidHandle:
+                present.discard(node)
+            if node not in present:
+                raise NodeDied('%s is gone from the graph (destroyed)' % kind)
+
+    def build(self, kind: str) -> None:
+        """Build the node ``kind`` with its parameters and add it to the executor."""
+        params = [Parameter(n, value=v) for n, v in self.graph.parameters[kind].items()]
+        try:
+            node = node_class(kind)(context=self.context,
+                                    namespace=self.config.namespace or None,
+                                    parameter_overrides=params)
+        except Exception as exc:    # noqa: B902 - a node refusing its parameters
+            raise NodeDied('%s did not start: %s' % (kind, exc)) from exc
+        self.nodes[kind] = node
+        self.executor.add_node(node)
+
+    def start(self) -> None:
+        """Start the servers, wait until they answer, then start the worker."""
+        config = self.config
+        for kind in config.servers:
+            self.build(kind)
+        self.spinner.start()
+        # The helper is not spun (its readiness check reads the ROS graph, as in
+        # processes mode): its parameter services would only add to the executor's
+        # wait set at every call of the run.
+        _ready(self.helper, config.services(), config.ready_timeout_s,
+               self.graph._or_stop(self.alive))
+        self.graph.log('%s: %s ready (one process)' % (config.name, ', '.join(config.servers)))
+        if config.worker:
+            self.build(config.worker)
+            self.worker['thread'] = threading.Thread(
+                target=self.graph._work, args=(self.nodes[config.worker], self.worker),
+                daemon=True)
+            self.worker['thread'].start()
+
+    def finished(self) -> bool:
+        """Return True once the worker is done; NodeDied if it failed."""
+        thread = self.worker.get('thread')
+        if thread is None or thread.is_alive():
+            return False
+        if 'error' in self.worker:
+            raise NodeDied('%s failed: %s' % (self.config.worker, self.worker['error']))
+        return True
+
+    def stop(self) -> bool:
+        """Stop the worker, the executor and every node; False if the worker lingered."""
+        self.context.try_shutdown()      # pending calls end at once; the worker returns
+        thread = self.worker.get('thread')
+        if thread is not None:
+            thread.join(timeout=max(STOP_S - 1.5, 0.5))
+        self.executor.shutdown(timeout_sec=1.0)
+        if self.spinner.is_alive():
+            self.spinner.join(timeout=1.0)
+        for node in list(self.nodes.values()) + [self.helper]:
+            try:
+                node.destroy_node()
+            except Exception as exc:  # noqa: B902 - the rest must still go
+                self.graph.log('destroying %s: %s' % (node.get_name(), exc))
+        if thread is not None and thread.is_alive():
+            self.graph.log('%s did not stop within %.1f s' % (self.config.worker, STOP_S))
+            return False
+        return True

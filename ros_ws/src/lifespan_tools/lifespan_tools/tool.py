@@ -166,12 +166,28 @@ def parse_tool(text: str, source: str = '<string>',
     default_t = _number(data['thickness'], 'thickness', source)
     if default_t <= 0:
         raise ToolFileError('%s: thickness must be > 0, got %r' % (source, default_t))
-
-    material_spec = data['material']
     digest = hashlib.sha256(text.encode())
     if 'materials_file' in data:
         materials_file = _materials_path(data['materials_file'], source)
-    if isinstance(material_spec, str):
+    material = _tool_material(data['material'], name, materials_file, digest, source)
+    regions = _regions(data['regions'], default_t, source)
+    cutouts = []
+    for i, spec in enumerate(data.get('cutouts') or []):
+        if not isinstance(spec, dict) or 'polygon' not in spec:
+            raise ToolFileError('%s: cutouts[%d] needs a polygon' % (source, i))
+        cutouts.append(tuple(_polygon(spec['polygon'], 'cutouts[%d]' % i, source)))
+    mount_spec = data['mount']
+    if not isinstance(mount_spec, dict) or 'polygon' not in mount_spec:
+        raise ToolFileError('%s: mount needs a polygon' % source)
+    mount = tuple(_polygon(mount_spec['polygon'], 'mount', source))
+    solid = _solid(regions, cutouts, mount, source)
+    return Tool(name, material, tuple(regions), tuple(cutouts), mount, source,
+                digest.hexdigest(), solid)
+
+
+def _tool_material(spec, name: str, materials_file, digest, source: str) -> Material:
+    """Return the tool's material: by name from ``materials_file`` (hashed too), or inline."""
+    if isinstance(spec, str):
         # One read serves the parse and the content hash (the FEA cache key).
         try:
             raw = pathlib.Path(materials_file).read_bytes()
@@ -180,19 +196,21 @@ def parse_tool(text: str, source: str = '<string>',
             raise ToolFileError('%s: cannot read: %s' % (materials_file, exc)) from exc
         digest.update(raw)
         materials = _materials(materials_text, str(materials_file))
-        if material_spec not in materials:
+        if spec not in materials:
             raise ToolFileError('%s: unknown material %r (shipped: %s)'
-                                % (source, material_spec, sorted(materials)))
-        material = materials[material_spec]
-    elif isinstance(material_spec, dict):
-        material = _material(name + '-material', material_spec, source)
-    else:
-        raise ToolFileError('%s: material must be a name or a mapping' % source)
+                                % (source, spec, sorted(materials)))
+        return materials[spec]
+    if isinstance(spec, dict):
+        return _material(name + '-material', spec, source)
+    raise ToolFileError('%s: material must be a name or a mapping' % source)
 
-    if not isinstance(data['regions'], list) or not data['regions']:
+
+def _regions(specs, default_t: float, source: str) -> List[Region]:
+    """Return the validated convex regions, each with its thickness."""
+    if not isinstance(specs, list) or not specs:
         raise ToolFileError('%s: regions must be a non-empty list' % source)
     regions = []
-    for i, spec in enumerate(data['regions']):
+    for i, spec in enumerate(specs):
         where = 'regions[%d]' % i
         if not isinstance(spec, dict) or 'polygon' not in spec:
             raise ToolFileError('%s: %s needs a polygon' % (source, where))
@@ -206,18 +224,11 @@ def parse_tool(text: str, source: str = '<string>',
             if t <= 0:
                 raise ToolFileError('%s: %s.thickness must be > 0, got %r' % (source, where, t))
         regions.append(Region(tuple(poly), t))
+    return regions
 
-    cutouts = []
-    for i, spec in enumerate(data.get('cutouts') or []):
-        if not isinstance(spec, dict) or 'polygon' not in spec:
-            raise ToolFileError('%s: cutouts[%d] needs a polygon' % (source, i))
-        cutouts.append(tuple(_polygon(spec['polygon'], 'cutouts[%d]' % i, source)))
 
-    mount_spec = data['mount']
-    if not isinstance(mount_spec, dict) or 'polygon' not in mount_spec:
-        raise ToolFileError('%s: mount needs a polygon' % source)
-    mount = tuple(_polygon(mount_spec['polygon'], 'mount', source))
-
+def _solid(regions, cutouts, mount, source: str):
+    """Return the tool's outline (one polygon), checked against the mount."""
     solid = unary_union([Polygon(r.polygon) for r in regions])
     if cutouts:
         solid = solid.difference(unary_union([Polygon(c) for c in cutouts]))
@@ -233,8 +244,7 @@ def parse_tool(text: str, source: str = '<string>',
                             % source)
     if clamped.area >= solid.area * (1 - 1e-9):
         raise ToolFileError('%s: the mount clamps the whole tool' % source)
-    return Tool(name, material, tuple(regions), tuple(cutouts), mount, source,
-                digest.hexdigest(), solid)
+    return solid
 
 
 def _parse(text: str, source: str) -> Any:

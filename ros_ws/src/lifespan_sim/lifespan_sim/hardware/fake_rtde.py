@@ -302,95 +302,7 @@ class FakeUr:
 
     def control(self):
         """Return an object with RTDEControlInterface's methods (rules 1-7)."""
-        arm = self
-
-        class Control:
-            def setWatchdog(self, min_frequency=10.0):
-                ok = arm._send('setWatchdog', float(min_frequency))
-                if ok:
-                    arm.watchdog_period_s = 1.0 / float(min_frequency)
-                return ok
-
-            def kickWatchdog(self):
-                return arm._send('kickWatchdog', blocking=False)
-
-            def moveL(self, pose, speed=0.25, acceleration=1.2, asynchronous=False):
-                pose = [float(v) for v in pose]
-                if len(pose) != 6:
-                    raise TypeError('moveL(): incompatible function arguments')
-                for value, high in ((speed, UR_TOOL_VELOCITY_MAX),
-                                    (acceleration, UR_TOOL_ACCELERATION_MAX)):
-                    if not (0.0 <= value <= high):
-                        raise ValueError('The value is not within [0;%g]' % high)
-                with arm.lock:
-                    if not arm._send('moveL', tuple(pose), speed, acceleration,
-                                     bool(asynchronous)):
-                        return False
-                    arm._start_move(pose, speed, acceleration)
-                    if asynchronous:
-                        return True
-                    return arm._wait_motion()
-
-            def stopL(self, a=10.0, asynchronous=False):
-                with arm.lock:
-                    if not arm._send('stopL', float(a), bool(asynchronous)):
-                        return False
-                    if arm._motion is not None:
-                        arm._motion['stopping'] = float(a)
-                    if asynchronous:
-                        return True
-                    return arm._wait_motion()
-
-            def servoStop(self, a=10.0):
-                return self.stopL(a)
-
-            def getAsyncOperationProgress(self):
-                if not (arm.connected and arm.link_up):
-                    raise RuntimeError('RTDEControlInterface: Robot is disconnected')
-                return 0 if arm._motion is not None else -1
-
-            def isProgramRunning(self):
-                return arm.program_running
-
-            def stopScript(self):
-                with arm.lock:
-                    arm._send('stopScript', blocking=False)
-                    if arm.program_running:
-                        arm._end_program('stopScript')
-
-            def reuploadScript(self):
-                with arm.lock:
-                    if not (arm.connected and arm.link_up):
-                        raise RuntimeError('RTDEControlInterface: Robot is disconnected')
-                    arm.commands.append(('reuploadScript',))
-                    if arm.program_running:
-                        arm._end_program('reuploadScript: the running script is killed')
-                    arm.advance(0.1)      # "Wait until terminated" (100 ms)
-                    arm._start_script()
-                    return True           # the script was sent; whether it runs is apart
-
-            def isConnected(self):
-                return arm.connected
-
-            def reconnect(self):
-                with arm.lock:
-                    if not arm.link_up:
-                        raise RuntimeError('RTDEControlInterface: could not connect to the '
-                                           'robot')
-                    arm.connected = True
-                    arm._stale = None
-                    arm.commands.append(('reconnect',))
-                    if not arm.program_running:
-                        arm._start_script()
-                    return True
-
-            def zeroFtSensor(self):
-                done = arm._send('zeroFtSensor')
-                if done:
-                    arm.ft_offset = arm.wrench.copy()
-                return done
-
-        return Control()
+        return _Control(self)
 
     def _start_script(self) -> None:
         """Run the sent script, only with no stop active and the arm powered (rule 2)."""
@@ -449,3 +361,95 @@ class FakeUr:
     def moves(self) -> List[np.ndarray]:
         """Return the targets of every moveL sent."""
         return [np.asarray(c[1]) for c in self.commands if c[0] == 'moveL']
+
+
+class _Control:
+    """RTDEControlInterface's methods on a :class:`FakeUr` (rules 1-7)."""
+
+    def __init__(self, arm: 'FakeUr'):
+        self._arm = arm
+
+    def setWatchdog(self, min_frequency=10.0):
+        ok = self._arm._send('setWatchdog', float(min_frequency))
+        if ok:
+            self._arm.watchdog_period_s = 1.0 / float(min_frequency)
+        return ok
+
+    def kickWatchdog(self):
+        return self._arm._send('kickWatchdog', blocking=False)
+
+    def moveL(self, pose, speed=0.25, acceleration=1.2, asynchronous=False):
+        pose = [float(v) for v in pose]
+        if len(pose) != 6:
+            raise TypeError('moveL(): incompatible function arguments')
+        for value, high in ((speed, UR_TOOL_VELOCITY_MAX),
+                            (acceleration, UR_TOOL_ACCELERATION_MAX)):
+            if not (0.0 <= value <= high):
+                raise ValueError('The value is not within [0;%g]' % high)
+        with self._arm.lock:
+            if not self._arm._send('moveL', tuple(pose), speed, acceleration,
+                                   bool(asynchronous)):
+                return False
+            self._arm._start_move(pose, speed, acceleration)
+            if asynchronous:
+                return True
+            return self._arm._wait_motion()
+
+    def stopL(self, a=10.0, asynchronous=False):
+        with self._arm.lock:
+            if not self._arm._send('stopL', float(a), bool(asynchronous)):
+                return False
+            if self._arm._motion is not None:
+                self._arm._motion['stopping'] = float(a)
+            if asynchronous:
+                return True
+            return self._arm._wait_motion()
+
+    def servoStop(self, a=10.0):
+        return self.stopL(a)
+
+    def getAsyncOperationProgress(self):
+        if not (self._arm.connected and self._arm.link_up):
+            raise RuntimeError('RTDEControlInterface: Robot is disconnected')
+        return 0 if self._arm._motion is not None else -1
+
+    def isProgramRunning(self):
+        return self._arm.program_running
+
+    def stopScript(self):
+        with self._arm.lock:
+            self._arm._send('stopScript', blocking=False)
+            if self._arm.program_running:
+                self._arm._end_program('stopScript')
+
+    def reuploadScript(self):
+        with self._arm.lock:
+            if not (self._arm.connected and self._arm.link_up):
+                raise RuntimeError('RTDEControlInterface: Robot is disconnected')
+            self._arm.commands.append(('reuploadScript',))
+            if self._arm.program_running:
+                self._arm._end_program('reuploadScript: the running script is killed')
+            self._arm.advance(0.1)      # "Wait until terminated" (100 ms)
+            self._arm._start_script()
+            return True           # the script was sent; whether it runs is apart
+
+    def isConnected(self):
+        return self._arm.connected
+
+    def reconnect(self):
+        with self._arm.lock:
+            if not self._arm.link_up:
+                raise RuntimeError('RTDEControlInterface: could not connect to the '
+                                   'robot')
+            self._arm.connected = True
+            self._arm._stale = None
+            self._arm.commands.append(('reconnect',))
+            if not self._arm.program_running:
+                self._arm._start_script()
+            return True
+
+    def zeroFtSensor(self):
+        done = self._arm._send('zeroFtSensor')
+        if done:
+            self._arm.ft_offset = self._arm.wrench.copy()
+        return done
