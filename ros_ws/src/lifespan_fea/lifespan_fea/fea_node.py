@@ -18,21 +18,25 @@ import threading
 from geometry_msgs.msg import Point
 from lifespan_fea.service import FeaServiceConfig, PARAMETER_RANGES, RulService
 from lifespan_interfaces.srv import EstimateRul, RecordExecution
-from lifespan_tools import base_node
+from lifespan_tools import base_node, params
 from lifespan_tools.guard import CallbackGuard
 from lifespan_tools.history import HistoryError
 from lifespan_tools.messages import get_history
-from lifespan_tools.param_docs import param_descriptions
 import numpy as np
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Bool, ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-#: Each parameter's description: the ``:param:`` entries of FeaServiceConfig's docstring.
-_DESCRIPTIONS = param_descriptions(FeaServiceConfig)
+#: fea_node's parameters: FeaServiceConfig's fields (descriptions from its docstring,
+#: ranges from PARAMETER_RANGES), then the node's own two.
+PARAMETERS = params.from_dataclass(FeaServiceConfig, PARAMETER_RANGES) + (
+    params.Param('frame_id', 'tool', 'frame of the published damage markers (the tool '
+                 'frame)'),
+    params.Param('full_damage_map', False, 'fill element_damage and publish markers '
+                 '(rainflow on every element: ~0.2 s instead of ~7 ms per request); off = '
+                 'fast path'))
 
 
 def damage_color(value: float, top: float) -> ColorRGBA:
@@ -46,19 +50,9 @@ class FeaNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('fea_node', **kwargs)
-        defaults = FeaServiceConfig()
-        for f in dataclasses.fields(FeaServiceConfig):
-            self.declare_parameter(f.name, getattr(defaults, f.name),
-                                   self._descriptor(f.name, defaults))
-        self.declare_parameter('frame_id', 'tool', ParameterDescriptor(
-            description='frame of the published damage markers (the tool frame)'))
-        self.declare_parameter('full_damage_map', False, ParameterDescriptor(
-            description='fill element_damage and publish markers (rainflow on every '
-                        'element: ~0.2 s instead of ~7 ms per request); off = fast path',
-            read_only=True))
-        config = FeaServiceConfig(**{
-            f.name: self.get_parameter(f.name).value
-            for f in dataclasses.fields(FeaServiceConfig)})
+        p = base_node.declare(self, PARAMETERS)
+        config = FeaServiceConfig(**{f.name: p[f.name]
+                                     for f in dataclasses.fields(FeaServiceConfig)})
         self.service = RulService(config)
         self.guard = CallbackGuard(self.get_logger())
         self.add_on_set_parameters_callback(
@@ -77,18 +71,7 @@ class FeaNode(Node):
         self.get_logger().info('estimate_rul ready (default tool %s, mesh %.4g m, cache %s)'
                                % (config.tool, config.mesh_size_m, config.cache_path()))
 
-    def _descriptor(self, name: str, defaults: FeaServiceConfig) -> ParameterDescriptor:
-        desc = ParameterDescriptor(description=_DESCRIPTIONS.get(name, ''), read_only=True)
-        if name in PARAMETER_RANGES:
-            lo, hi = PARAMETER_RANGES[name]
-            if isinstance(getattr(defaults, name), int):
-                desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-            else:
-                desc.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                                to_value=float(hi))]
-        return desc
-
-    def _refuse_changes(self, params) -> SetParametersResult:
+    def _refuse_changes(self, changes) -> SetParametersResult:
         return SetParametersResult(successful=False,
                                    reason='fea_node parameters are read-only; restart it')
 

@@ -2,7 +2,9 @@
 A node's parameters, declared once in a table of :class:`Param`.
 
 The table builds the node's ROS parameters (:func:`lifespan_tools.base_node.declare`), its
-command-line options (:func:`add_arguments`) and its checks (:func:`check`).
+command-line options (:func:`add_arguments`) and its checks (:func:`check`). A node whose
+parameters are a validated config dataclass gets its table from it
+(:func:`from_dataclass`: the defaults, the docstring's ``:param:`` entries, the ranges).
 
 A parameter has a name, a default (its type is the default's), a description, and either
 numeric bounds or a set of choices. The ROS side (``ParameterDescriptor`` with its range)
@@ -11,8 +13,10 @@ is written in one place.
 """
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Callable, Dict, Iterable, Optional, Sequence, Tuple, Union
+
+from lifespan_tools.param_docs import param_descriptions
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,23 @@ class Param:
             return '%s must lie in [%g, %g], got %r' % (self.name, self.bounds[0],
                                                         self.bounds[1], value)
         return ''
+
+
+def from_dataclass(cls, bounds: Optional[Dict[str, Tuple[float, float]]] = None
+                   ) -> Tuple[Param, ...]:
+    """
+    Return the table of a config dataclass: one read-only Param per field.
+
+    The default is the field's, the description its ``:param:`` entry in the class's
+    docstring (:func:`~lifespan_tools.param_docs.param_descriptions`), the bounds those
+    given by name. ValueError if a field has no description.
+    """
+    defaults, text = cls(), param_descriptions(cls)
+    missing = [f.name for f in fields(cls) if not text.get(f.name)]
+    if missing:
+        raise ValueError('%s: no :param: description of %s' % (cls.__name__, missing))
+    return tuple(Param(f.name, getattr(defaults, f.name), text[f.name],
+                       (bounds or {}).get(f.name)) for f in fields(cls))
 
 
 def table(params: Iterable[Param]) -> Dict[str, Param]:
