@@ -93,3 +93,18 @@ def test_load_materials_gives_what_the_tools_get_by_name(tmp_path):
         load_materials(bad)
     with pytest.raises(ToolFileError, match='cannot read'):
         load_materials(tmp_path / 'none.yaml')
+
+
+def test_the_shipped_tool_files_are_what_their_generator_writes(tmp_path):
+    """scripts/generate/make_builtin_tools.py reproduces every built-in tool file, byte for byte."""
+    import pathlib
+    import runpy
+
+    from lifespan_tools.tool import TOOLS_DIR
+    script = pathlib.Path(__file__).resolve().parents[4] / 'scripts' / 'generate' / \
+        'make_builtin_tools.py'
+    runpy.run_path(str(script))['main'](tmp_path)
+    written = sorted(p.name for p in tmp_path.glob('*.yaml'))
+    assert written == sorted(p.name for p in TOOLS_DIR.glob('*.yaml'))
+    for name in written:
+        assert (tmp_path / name).read_text() == (TOOLS_DIR / name).read_text(), name
