@@ -96,7 +96,7 @@ def test_load_materials_gives_what_the_tools_get_by_name(tmp_path):
 
 
 def test_the_shipped_tool_files_are_what_their_generator_writes(tmp_path):
-    """scripts/generate/make_builtin_tools.py reproduces every built-in tool file, byte for byte."""
+    """scripts/generate/make_builtin_tools.py writes every built-in tool file, byte for byte."""
     import pathlib
     import runpy
 
