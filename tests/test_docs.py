@@ -163,3 +163,13 @@ def test_every_script_is_named_by_a_doc_or_a_make_target():
                if not any(str(p.relative_to(REPO)) in text
                           for source, text in sources if source != p)]
     assert not orphans, 'scripts no doc or make target names: %s' % orphans
+
+
+def test_the_readmes_stay_short_enough_to_guide():
+    """The root README fits in 200 lines, each package README (a reference) in 300."""
+    assert len((REPO / 'README.md').read_text().splitlines()) <= 200
+    packages = sorted((REPO / 'ros_ws' / 'src').glob('*/README.md'))
+    assert len(packages) >= 6
+    long = {str(p.relative_to(REPO)): n for p in packages
+            if (n := len(p.read_text().splitlines())) > 300}
+    assert not long, 'package READMEs over 300 lines: %s' % long
