@@ -152,6 +152,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--max-executions', type=int, default=10_000)
     parser.add_argument('--timeout-s', type=float, default=60.0)
     parser.add_argument('--report', nargs='+', metavar='LOG', help='print the table, exit')
+    parser.add_argument('--materials', default='',
+                        help="with --report: the materials file the ledger used (fea_node's "
+                             "materials_file), for the a that makes the damage 1; '' = the "
+                             "tool file's")
     return parser
 
 
@@ -199,7 +203,15 @@ def main(argv=None) -> int:
     ros_argv = sys.argv if argv is None else ['lifespan-trial'] + list(argv)
     args = parser.parse_args(remove_ros_args(ros_argv)[1:])
     if args.report:
-        print(report([summary(read_log(p)) for p in args.report]))
+        loader = None
+        if args.materials:
+            from lifespan_tools.tool import load_tool
+            if not pathlib.Path(args.materials).is_file():
+                parser.error('--materials: no such file %s' % args.materials)
+
+            def loader(tool):
+                return load_tool(tool, pathlib.Path(args.materials))
+        print(report([summary(read_log(p)) for p in args.report], loader))
         return 0
     if not args.checkpoint or not args.log:
         parser.error('--checkpoint and --log are needed (or --report)')

@@ -152,3 +152,20 @@ def test_a_stopped_attempts_loads_go_in_the_ledger_under_an_id_of_their_own(tmp_
     log2 = TrialLog(tmp_path / 'u.jsonl', describe(task='object_moving', tool='tool1'))
     assert run_trial(lambda: next(attempts2), log2, FailureRule(max_executions=1),
                      recover=None)['successful_executions'] == 1
+
+
+def test_the_report_reads_a_from_the_materials_the_ledger_used(tmp_path, capsys):
+    """--report --materials: a broken trial whose ledger summed 0.5 under a = 1e58 fits 5e57."""
+    from lifespan_bringup_py.trial_runner import main
+    from lifespan_tools.tool import MATERIALS_FILE
+    materials = tmp_path / 'm.yaml'
+    materials.write_text(MATERIALS_FILE.read_text().replace('basquin_a: 1e62',
+                                                            'basquin_a: 1e58'))
+    log = TrialLog(tmp_path / 't.jsonl', describe(task='object_moving', tool='tool1',
+                                                  method='baseline'))
+    log.add({'execution': 1, 'success': True, 'accumulated_damage': 0.5})
+    log.close('3 task failures in a row')
+    assert main(['--report', str(log.path), '--materials', str(materials)]) == 0
+    assert '| 5e+57 (± 0.00 dex) |' in capsys.readouterr().out
+    assert main(['--report', str(log.path)]) == 0
+    assert '| 5e+61 (± 0.00 dex) |' in capsys.readouterr().out
