@@ -205,12 +205,11 @@ def main(argv=None) -> int:
     if args.report:
         loader = None
         if args.materials:
+            from functools import partial
             from lifespan_tools.tool import load_tool
             if not pathlib.Path(args.materials).is_file():
                 parser.error('--materials: no such file %s' % args.materials)
-
-            def loader(tool):
-                return load_tool(tool, pathlib.Path(args.materials))
+            loader = partial(load_tool, materials_file=pathlib.Path(args.materials))
         print(report([summary(read_log(p)) for p in args.report], loader))
         return 0
     if not args.checkpoint or not args.log:
