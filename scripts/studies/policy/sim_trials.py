@@ -152,12 +152,23 @@ def predict(checkpoint: str, task: str, tool: str, materials: str, episodes: int
 
 
 def trial_rows(folder: pathlib.Path):
-    """(name, wrench, [summaries]) of every trial series under ``folder``."""
+    """
+    Yield (series name, [summaries]) of every trial series under ``folder``.
+
+    A log with executions the ledger refused (``ledger_error``: before the runner stopped
+    on them) counts up to the last recorded one only.
+    """
     from lifespan_bringup_py.trial import summary, TrialLog
     for series in sorted(p for p in folder.iterdir() if p.is_dir()):
-        logs = sorted(series.glob('trial_*/trial.jsonl'))
-        if logs:
-            yield series.name, [summary(TrialLog(p)) for p in logs]
+        summaries = []
+        for path in sorted(series.glob('trial_*/trial.jsonl')):
+            log = TrialLog(path)
+            refused = [i for i, r in enumerate(log.rows) if 'ledger_error' in r]
+            if refused:
+                log.rows, log.broken = log.rows[:refused[0]], ''
+            summaries.append(summary(log))
+        if summaries:
+            yield series.name, summaries
 
 
 def report(folder: pathlib.Path) -> str:
@@ -167,7 +178,7 @@ def report(folder: pathlib.Path) -> str:
     for name, sums in trial_rows(folder):
         counts = [s['successful_executions'] for s in sums]
         broken = [bool(s['broken']) for s in sums]
-        each = ', '.join('%d%s' % (c, '' if b else ' (cap)') for c, b in zip(counts, broken))
+        each = ', '.join('%d%s' % (c, '' if b else ' (not broken)') for c, b in zip(counts, broken))
         pred_path = folder / (name.replace('_wrench', '') + '_predict.json')
         pred = json.loads(pred_path.read_text()) if pred_path.exists() else None
         if pred:

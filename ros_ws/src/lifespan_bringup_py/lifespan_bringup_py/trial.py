@@ -30,10 +30,14 @@ logged on a line of its own (``{"event": ...}``), is neither an execution nor a 
 failure, never closes a trial, and is handed to ``recover(event)`` (the operator clears
 the fault and the runner calls hardware_node's ``~/clear_fault``, or puts the object
 back) before the next attempt. ``max_events_in_row`` events without an execution between
-them stop the trial (resumable).  A robot fault's loads (the sim gives them: a force stop
+them stop the trial (resumable). A robot fault's loads (the sim gives them: a force stop
 after a push) are added to the ledger all the same, under the id ``EVENT_ID_BASE`` plus
 the event's number: the tool felt them. With no ``recover`` (``lifespan-trial
 --unattended``, for the sim, whose next reset starts afresh) the next attempt follows.
+
+An execution the ledger refuses (``ledger_error``: e.g. the tool file changed under a
+running fea_node) is not counted and stops the trial, resumable once the ledger accepts
+again: a trial whose damage went unrecorded would never break in the sim.
 """
 
 from dataclasses import asdict, dataclass
@@ -224,6 +228,12 @@ def run_trial(execute: Callable[[], Dict], log: TrialLog, rule: FailureRule = Fa
         row.update(result)
         if record is not None and history is not None:
             row.update(record(history, row['execution']))
+        if 'ledger_error' in row:
+            # An execution the ledger refused is not counted: the trial's damage would go
+            # missing from here on (e.g. the tool file changed under a running fea_node).
+            log.stop('the ledger refused execution %d: %s'
+                     % (row['execution'], row['ledger_error']))
+            break
         log.add(row)
         if progress is not None:
             progress('execution %d: %s (%d successful so far)' % (

@@ -169,3 +169,18 @@ def test_the_report_reads_a_from_the_materials_the_ledger_used(tmp_path, capsys)
     assert '| 5e+57 (± 0.00 dex) |' in capsys.readouterr().out
     assert main(['--report', str(log.path)]) == 0
     assert '| 5e+61 (± 0.00 dex) |' in capsys.readouterr().out
+
+
+def test_an_execution_the_ledger_refuses_stops_the_trial_uncounted(tmp_path):
+    """A ledger that stops accepting (another tool file) ends the trial; resumable."""
+    replies = iter([{'accumulated_damage': 0.1}, {'ledger_error': 'ledger belongs to another'}])
+    log = TrialLog(tmp_path / 't.jsonl', describe(task='object_moving', tool='tool1'))
+    s = run_trial(lambda: {'success': True, 'history': 'h'}, log,
+                  FailureRule(max_executions=5), record=lambda h, i: next(replies))
+    assert s['executions'] == 1 and not s['broken']
+    assert s['stopped'] == 'the ledger refused execution 2: ledger belongs to another'
+    again = TrialLog(tmp_path / 't.jsonl')
+    assert [r['execution'] for r in again.rows] == [1] and again.stopped
+    s = run_trial(lambda: {'success': True, 'history': 'h'}, again,
+                  FailureRule(max_executions=3), record=lambda h, i: {'accumulated_damage': 0.2})
+    assert s['executions'] == 3 and s['stopped'] == 'max_executions (3) reached'
