@@ -178,7 +178,8 @@ def report(folder: pathlib.Path) -> str:
     for name, sums in trial_rows(folder):
         counts = [s['successful_executions'] for s in sums]
         broken = [bool(s['broken']) for s in sums]
-        each = ', '.join('%d%s' % (c, '' if b else ' (not broken)') for c, b in zip(counts, broken))
+        each = ', '.join('%d%s' % (c, '' if b else ' (not broken)')
+                         for c, b in zip(counts, broken))
         pred_path = folder / (name.replace('_wrench', '') + '_predict.json')
         pred = json.loads(pred_path.read_text()) if pred_path.exists() else None
         if pred:

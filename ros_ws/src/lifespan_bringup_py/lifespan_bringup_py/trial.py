@@ -228,9 +228,7 @@ def run_trial(execute: Callable[[], Dict], log: TrialLog, rule: FailureRule = Fa
         row.update(result)
         if record is not None and history is not None:
             row.update(record(history, row['execution']))
-        if 'ledger_error' in row:
-            # An execution the ledger refused is not counted: the trial's damage would go
-            # missing from here on (e.g. the tool file changed under a running fea_node).
+        if 'ledger_error' in row:   # not counted: its damage would go missing (module doc)
             log.stop('the ledger refused execution %d: %s'
                      % (row['execution'], row['ledger_error']))
             break
