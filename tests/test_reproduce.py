@@ -255,3 +255,44 @@ def test_the_elapsed_time_names_the_object_moving_runs_and_leaves_the_door_alone
                         for r in door)
     listed = reproduce.main(['--om-observe-time', '--list', '--only', '*tool1_ours*'])
     assert listed == 0
+
+
+def test_methods_replace_the_papers_in_both_tasks_and_keep_the_names():
+    methods = reproduce.grid_methods('ours, baseline,ours_damage')
+    runs = reproduce.paper_grid(seeds=1, **methods)
+    assert [r.name for r in runs if r.tool == 'tool1'] == [
+        'object_moving_tool1_ours_s0', 'object_moving_tool1_baseline_s0',
+        'object_moving_tool1_ours_damage_s0', 'door_opening_tool1_ours_s0',
+        'door_opening_tool1_baseline_s0', 'door_opening_tool1_ours_damage_s0']
+    paper = {r.name for r in reproduce.paper_grid(seeds=1)}
+    assert {r.name for r in runs if r.method != 'ours_damage'} <= paper
+    for bad in ('ours,nosuch', '', 'ours,ours'):
+        with pytest.raises(ValueError, match='--methods'):
+            reproduce.grid_methods(bad)
+    with pytest.raises(SystemExit) as stop:
+        reproduce.main(['--methods', 'ours,nosuch', '--list'])
+    assert stop.value.code == 2
+
+
+def test_both_metrics_table_gives_the_factors_by_mean_rul_and_by_life():
+    """Hand-made summaries: the factors by the mean RUL and by L, per seed and pooled."""
+    def run(rul, life, success=1.0):
+        return {'rul_mean': rul, 'life_executions': life, 'success_rate': success}
+    om = 'object_moving'
+    runs = {(om, 'tool4', 'ours'): {0: run(1e5, 1e-8), 1: run(4e4, 4.0)},
+            (om, 'tool4', 'baseline'): {0: run(10.0, 100.0), 1: run(10.0, 100.0)},
+            (om, 'tool4', 'ours_damage'): {0: run(100.0, 400.0, 0.95),
+                                           1: run(40.0, 900.0, 0.91)}}
+    paper = reproduce.paper_markdown(runs)
+    section = paper.split('## Both metrics')[1]
+    row = [line for line in section.splitlines() if line.startswith('| tool4 |')][0]
+    cells = [c.strip() for c in row.strip('|').split('|')]
+    assert cells[1] == '6.32e+03× geometric mean (1e+04, 4e+03; 2 seeds)'   # sqrt(4e7)
+    assert cells[2] == '2e-06× geometric mean (1e-10, 0.04; 2 seeds)'      # sqrt(4e-12)
+    assert cells[3] == '6.32× geometric mean (10, 4; 2 seeds)'
+    assert cells[4] == '6× geometric mean (4, 9; 2 seeds)'
+    assert cells[5] == '3e+06× geometric mean (4e+10, 225; 2 seeds)'       # sqrt(9e12)
+    assert cells[6] == '0.93'
+    assert '### door_opening' not in section                  # not run: no table
+    del runs[(om, 'tool4', 'ours_damage')]
+    assert 'ours_damage' not in reproduce.paper_markdown(runs)

@@ -214,6 +214,22 @@ def paper_grid(seeds: int = 3, om_timesteps: int = 60_000, door_timesteps: int =
     return runs
 
 
+def grid_methods(text: str) -> Dict[str, Tuple[str, ...]]:
+    """
+    Return ``paper_grid``'s ``om_methods`` and ``door_methods`` from ``--methods M1,M2``.
+
+    Both tasks get the methods given; a method outside ``train.METHODS`` or given twice is
+    a ValueError.
+    """
+    from lifespan_policy.train import METHODS
+    methods = tuple(m.strip() for m in text.split(',') if m.strip())
+    unknown = [m for m in methods if m not in METHODS]
+    if not methods or unknown or len(set(methods)) != len(methods):
+        raise ValueError('--methods takes distinct methods among %s, got %r'
+                         % (', '.join(METHODS), text))
+    return {'om_methods': methods, 'door_methods': methods}
+
+
 def finished(folder: pathlib.Path) -> bool:
     """Return True if the run's log says its training completed."""
     log = folder / 'train.log'
@@ -369,9 +385,12 @@ def paired_factor(runs: Dict, task: str, tool: str, method: str,
     seeds = sorted(set(a) & set(b))
     if not seeds:
         return {'factors': [], 'why': 'not run', 'skipped': 0}
+    if not any(key in a[seed] and key in b[seed] for seed in seeds):
+        return {'factors': [], 'why': 'not in these evaluation files (older than %s)' % key,
+                'skipped': 0}
     factors, skipped = [], 0
     for seed in seeds:
-        x, y = a[seed][key], b[seed][key]
+        x, y = a[seed].get(key), b[seed].get(key)
         if x is None or y is None:
             skipped += 1
             continue
@@ -472,6 +491,53 @@ def _q1_rows(runs: Dict, method: str) -> List[str]:
     return rows
 
 
+def _per_seed(runs: Dict, task: str, tool: str, method: str, against: str, key: str) -> str:
+    return _x(paired_factor(runs, task, tool, method, against, key=key))
+
+
+def _life_rows(runs: Dict, task: str, tools) -> List[str]:
+    """
+    Return the rows of the table on both metrics: the factors by mean RUL and by L.
+
+    L (``life_executions``): the executions a tool lasts when the evaluation's trials are
+    repeated in turn (lifespan_policy.tool_life). ``ours_damage``'s columns are there when
+    it was run.
+    """
+    damage = any(key[0] == task and key[2] == 'ours_damage' for key in runs)
+    rows = []
+    for tool in tools:
+        cells = [tool, _per_seed(runs, task, tool, 'ours', 'baseline', 'rul_mean'),
+                 _per_seed(runs, task, tool, 'ours', 'baseline', 'life_executions')]
+        if damage:
+            cells += [_per_seed(runs, task, tool, 'ours_damage', 'baseline', 'rul_mean'),
+                      _per_seed(runs, task, tool, 'ours_damage', 'baseline',
+                                'life_executions'),
+                      _per_seed(runs, task, tool, 'ours_damage', 'ours', 'life_executions'),
+                      _success(runs, task, tool, 'ours_damage')]
+        rows.append('| %s |' % ' | '.join(cells))
+    return rows
+
+
+def life_markdown(runs: Dict) -> List[str]:
+    """Return paper.md's section on both metrics, mean RUL and the tool's life L."""
+    lines = ['', "## Both metrics: the paper's mean RUL and the tool's life L", '',
+             'L: the executions a tool lasts when the 100 evaluation trials are repeated in '
+             'turn, 1 / max over elements of the mean damage (failed trials included). The '
+             "paper's factors are by the mean RUL; L is what predicts a tool's life. "
+             'Geometric means over the seeds both methods have, all seeds.']
+    for task, tools in (('object_moving', OM_TOOLS), ('door_opening', DOOR_TOOLS)):
+        if not any(key[0] == task for key in runs):
+            continue
+        damage = any(key[0] == task and key[2] == 'ours_damage' for key in runs)
+        head = ['tool', 'ours / baseline, mean RUL', 'ours / baseline, L']
+        if damage:
+            head += ['ours_damage / baseline, mean RUL', 'ours_damage / baseline, L',
+                     'ours_damage / ours, L', 'success ours_damage']
+        lines += ['', '### %s' % task, '', '| %s |' % ' | '.join(head),
+                  '|%s' % ('---|' * len(head))] + _life_rows(runs, task, tools)
+    return lines
+
+
 def paper_markdown(runs: Dict) -> str:
     """Return ``paper.md``: each of the paper's figures beside ours (:func:`summaries`)."""
     om = 'object_moving'
@@ -521,6 +587,7 @@ def paper_markdown(runs: Dict) -> str:
             _x(paired_factor(runs, 'door_opening', tool, 'ours', life=True)),
             _success(runs, 'door_opening', tool, 'ours'),
             _success(runs, 'door_opening', tool, 'baseline')))
+    lines += life_markdown(runs)
     return '\n'.join(lines) + '\n'
 
 
@@ -569,6 +636,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--om-observe-time', action='store_true',
                         help='the Object-Moving runs see t / T (lifespan-train '
                              '--observe-time, outside the paper; named _tobs)')
+    parser.add_argument('--methods', default=None, metavar='M1,M2,...',
+                        help="the methods of both tasks' runs, in place of the paper's "
+                             '(Object-Moving: %s; the door: %s), e.g. '
+                             'ours,baseline,ours_damage' % (','.join(OM_METHODS),
+                                                            ','.join(DOOR_METHODS)))
     parser.add_argument('--trials', type=int, default=100, help='evaluation trials per run')
     parser.add_argument('--only', default='*', help='fnmatch pattern over run names')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
@@ -589,8 +661,10 @@ def main(argv=None) -> int:
     if args.workers < 1 or args.trials < 1:
         parser.error('--workers and --trials must be >= 1')
     try:
+        methods = {} if args.methods is None else grid_methods(args.methods)
         runs = [r for r in paper_grid(args.seeds, args.timesteps, args.door_timesteps,
                                       args.door_episodes, door_env=tuple(args.door_env),
+                                      **methods,
                                       om_episodes=args.episodes, batch_size=args.batch_size,
                                       learning_rate=args.learning_rate, tau=args.tau,
                                       om_time_limit=args.om_time_limit,
