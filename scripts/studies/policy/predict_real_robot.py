@@ -51,6 +51,27 @@ PAPER = {('object_moving', 'tool1', 'ours'): '1682 ± 88',
 ANCHOR, ANCHOR_EXECUTIONS = ('object_moving', 'tool1', 'baseline'), 844
 
 
+def policy_damage_maps(env, sac, model, seeds):
+    """
+    Run ``sac`` deterministically on ``env`` once from each seed.
+
+    Returns (each execution's element damage map, successes, envelope stops); the FEA is
+    ``model``'s default pipeline (``estimate_rul``, full map).
+    """
+    maps, wins, stops = [], 0, 0
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        for _ in range(env.config.max_episode_steps):
+            obs, _, terminated, truncated, info = env.step(
+                sac.predict(obs, deterministic=True)[0])
+            if terminated or truncated:
+                break
+        wins += bool(info['task_success'])
+        stops += getattr(env, 'last_stop', None) is not None
+        maps.append(estimate_rul(model, env.load_history(), full_map=True).element_damage)
+    return maps, wins, stops
+
+
 def damage_per_execution(task, tool, method, checkpoint, episodes, cache):
     """
     Run one entry's policy on the notched tool.
@@ -64,19 +85,13 @@ def damage_per_execution(task, tool, method, checkpoint, episodes, cache):
     env = cls(dataclasses.replace(cfg(), tool=notched))
     model = ToolModel.from_id(notched, cache_dir=pathlib.Path(cache))
     sac, _ = load_policy(checkpoint)
-    total, wins = np.zeros(model.mesh.n_elements), 0
     try:
-        for seed in range(episodes):
-            obs, _ = env.reset(seed=50_000 + seed)
-            for _ in range(env.config.max_episode_steps):
-                obs, _, terminated, truncated, info = env.step(
-                    sac.predict(obs, deterministic=True)[0])
-                if terminated or truncated:
-                    break
-            wins += bool(info['task_success'])
-            total += estimate_rul(model, env.load_history(), full_map=True).element_damage
+        maps, wins, _ = policy_damage_maps(env, sac, model, range(50_000, 50_000 + episodes))
     finally:
         env.close()
+    total = np.zeros(model.mesh.n_elements)
+    for damage in maps:
+        total += damage
     return total / episodes, wins / episodes, model.tool.material
 
 

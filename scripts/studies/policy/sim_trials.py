@@ -123,28 +123,20 @@ def run_trial(folder: pathlib.Path, checkpoint: str, task: str, tool: str, seed:
 def predict(checkpoint: str, task: str, tool: str, materials: str, episodes: int,
             cache: str) -> dict:
     """L and its 90% interval from ``episodes`` in-process executions on ``tool``."""
-    from lifespan_fea.rul import estimate_rul, FeaConfig, ToolModel
+    from lifespan_fea.rul import FeaConfig, ToolModel
     from lifespan_policy.checkpoint import load_policy
     from lifespan_policy.tool_life import repeated_use_life
     from lifespan_sim.tasks import task_entry
     from lifespan_tools.tool import load_tool, MATERIALS_FILE
+    from predict_real_robot import policy_damage_maps     # this script's folder
     entry = task_entry(task)
     env = entry.env_class()(dataclasses.replace(entry.config_class()(), tool=tool))
     model = ToolModel(load_tool(tool, pathlib.Path(materials) if materials else MATERIALS_FILE),
                       FeaConfig(), pathlib.Path(cache))
     sac, _ = load_policy(checkpoint)
-    maps, wins, stops = [], 0, 0
     try:
-        for k in range(episodes):
-            obs, _ = env.reset(seed=70_000 + k)
-            for _ in range(env.config.max_episode_steps):
-                obs, _, terminated, truncated, info = env.step(
-                    sac.predict(obs, deterministic=True)[0])
-                if terminated or truncated:
-                    break
-            wins += bool(info['task_success'])
-            stops += env.last_stop is not None
-            maps.append(estimate_rul(model, env.load_history(), full_map=True).element_damage)
+        maps, wins, stops = policy_damage_maps(env, sac, model,
+                                               range(70_000, 70_000 + episodes))
     finally:
         env.close()
     life = repeated_use_life(maps)
