@@ -267,7 +267,8 @@ def report(summaries: List[Dict], tool_loader=None) -> str:
         d = s['trial']
         groups.setdefault((d.get('task', '?'), d.get('tool', '?'), d.get('method', '?')),
                           []).append(s)
-    lines = ['| task | tool | method | trials | executions to failure | predicted (ledger) | '
+    lines = ['| task | tool | method | trials | executions to failure (mean ± sample sd) | '
+             'predicted (ledger) | '
              'summed damage at failure | a for D = 1 |',
              '|---|---|---|---|---|---|---|---|']
     for (task, tool, method), ss in sorted(groups.items()):
@@ -276,7 +277,7 @@ def report(summaries: List[Dict], tool_loader=None) -> str:
                 if s.get('predicted_executions_left') is not None]
         damage, fitted = _failure_damage(tool, ss, tool_loader)
         lines.append('| %s | %s | %s | %d | %.1f ± %.1f | %s | %s | %s |' % (
-            task, tool, method, len(ss), np.mean(counts), np.std(counts),
+            task, tool, method, len(ss), np.mean(counts), _sample_sd(counts),
             '%.3g' % np.mean(pred) if pred else '–', damage, fitted))
     return '\n'.join(lines)
 
@@ -297,7 +298,13 @@ def _failure_damage(tool: str, summaries: List[Dict], tool_loader):
                           material.basquin_a, material.basquin_b) for s in broken]
     a, spread = fitted_a(trials)
     damage = [t.damage for t in trials]
-    return '%.3g ± %.2g' % (np.mean(damage), np.std(damage)), '%.3g (± %.2f dex)' % (a, spread)
+    return ('%.3g ± %.2g' % (np.mean(damage), _sample_sd(damage)),
+            '%.3g (± %.2f dex)' % (a, spread))
+
+
+def _sample_sd(values) -> float:
+    """Return the sample standard deviation (n - 1: a few trials of a tool), 0 for one."""
+    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
 
 
 def describe(**fields) -> Dict:

@@ -101,7 +101,8 @@ def test_the_report_puts_the_ledger_prediction_beside_the_count(tmp_path):
         s['predicted_executions_left'] = 2.0
         summaries.append(s)
     table = report(summaries)
-    assert '| object_moving | tool1 | ours | 2 | 12.0 ± 2.0 | 14 |' in table
+    # 10 and 14: mean 12, sample sd sqrt((4 + 4) / 1) = 2.83
+    assert '| object_moving | tool1 | ours | 2 | 12.0 ± 2.8 | 14 |' in table
 
 
 def test_the_report_gives_the_damage_at_failure_and_the_a_that_makes_it_one(tmp_path):
@@ -120,7 +121,7 @@ def test_the_report_gives_the_damage_at_failure_and_the_a_that_makes_it_one(tmp_
     a0 = load_tool('tool1').material.basquin_a
     table = report(summaries)
     row = [line for line in table.splitlines() if '| baseline |' in line][0]
-    assert '| 1.25 ± 0.75 |' in row
+    assert '| 1.25 ± 1.1 |' in row                     # sample sd: sqrt(2 x 0.75^2) = 1.06
     # Geometric mean of a0 x 0.5 and a0 x 2.0 is a0; the spread is log10(2) = 0.30 dex.
     assert ('| %.3g (± 0.30 dex) |' % a0) in row
 

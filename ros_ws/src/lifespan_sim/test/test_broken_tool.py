@@ -24,9 +24,10 @@ def test_a_broken_tool_pushes_nothing_and_a_mended_one_pushes_again():
         (ok_a, peak_a, hist_a), (ok_b, peak_b, _), (ok_c, peak_c, hist_c) = outcomes
         assert ok_a and ok_c and not ok_b
         assert peak_a > 5.0 and peak_b == 0.0
-        # Mending gives the intact tool back: the same episode, the same loads.
-        assert np.allclose(hist_a.force, hist_c.force, atol=1e-6 * max(peak_a, 1.0)) \
-            or abs(peak_a - peak_c) < 0.05 * peak_a
+        # Mending gives the intact tool back: the same episode, the same loads, bit for bit
+        # (Bullet's default group and mask restored; the pair order it re-sorts is the same).
+        assert peak_c == peak_a
+        assert np.array_equal(hist_a.force, hist_c.force)
     finally:
         env.close()
 
