@@ -35,8 +35,8 @@ def main() -> None:
                                                'D Gauss', 'D Butter', 'ratio'))
     for name, h in histories.items():
         e = estimate_rul(model, h).weakest_element
-        raw = model.measure_of(model.stress_history(h, np.array([e]), conditioned=False),
-                               np.array([e]))[:, 0]
+        raw = model.element_measure.measure_of(
+            model.stress_history(h, np.array([e]), conditioned=False), np.array([e]))[:, 0]
         grid, gauss = condition_series(h.time, raw, cfg)
         # The Butterworth at the raw rate (zero-padded like the grid), then onto the grid.
         pad = int(3 * fs / cutoff)

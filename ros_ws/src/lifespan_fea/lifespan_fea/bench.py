@@ -70,7 +70,7 @@ def _conditioned_measure(model: ToolModel, history: LoadHistory, s: np.ndarray) 
     c, _ = model.conditioning(history)
     if c is not None:
         s = apply_conditioning(c, s, axis=1)
-    return model.measure_of(s)
+    return model.element_measure.measure_of(s)
 
 
 def _rul(damage: np.ndarray) -> float:

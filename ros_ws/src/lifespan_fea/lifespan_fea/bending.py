@@ -91,5 +91,5 @@ def damage_with_bending(model, history: LoadHistory, plate: PlateModel = None
         series = measures.series(membrane + sign * bending, model.functionals,
                                  model.config.measure)
         faces.append(all_damage(series, material, cfg))
-    only_membrane = all_damage(model.measure_of(membrane), material, cfg)
+    only_membrane = all_damage(model.element_measure.measure_of(membrane), material, cfg)
     return BendingResult(only_membrane, np.maximum(faces[0], faces[1]))

@@ -248,9 +248,8 @@ class ToolModel:
         :param elements: element indices to evaluate (default: all).
         :param conditioned: on the conditioned grid (default), or one per raw sample.
         """
-        if conditioned:
-            return self.stresses_from(*self.conditioned_load_matrix(history), elements)
-        return self.stresses_from(*self.load_matrix(history), elements)
+        loads = self.conditioned_load_matrix(history) if conditioned else self.load_matrix(history)
+        return self.element_measure.stresses_from(*loads, elements)
 
     def measure_history(self, history: LoadHistory, elements=None) -> np.ndarray:
         """
@@ -259,17 +258,18 @@ class ToolModel:
         In the plate model, of the face z = +t/2 (:meth:`face_damage` takes both).
         """
         el = np.arange(self.mesh.n_elements) if elements is None else elements
-        return self.measure_from(*self.face_loads(history)[0], el)
+        return self.element_measure.measure_from(*self.face_loads(history)[0], el)
 
     def face_damage(self, history: LoadHistory) -> np.ndarray:
         """Return every element's damage (E,): of its worse face, every element counted."""
         n = self.mesh.n_elements
         material, cfg = self.tool.material, self.config.damage
         membrane = self.conditioned_load_matrix(history)
+        measure = self.element_measure
         if self.plate is None:
-            return all_damage(self.measure_from(*membrane, np.arange(n)), material, cfg)
-        series = self.face_series(membrane, self.conditioned_bending_matrix(history),
-                                  np.arange(n))
+            return all_damage(measure.measure_from(*membrane, np.arange(n)), material, cfg)
+        series = measure.face_series(membrane, self.conditioned_bending_matrix(history),
+                                     np.arange(n))
         return all_damage(series, material, cfg).reshape(2, n).max(axis=0)
 
     def episode_loads(self, history: LoadHistory) -> EpisodeLoads:
@@ -281,19 +281,3 @@ class ToolModel:
         return EpisodeLoads(history, placed, membrane, bending, self.element_measure,
                             self.tool.material, self.config.damage,
                             not self.config.conditioning.raw)
-
-    def stresses_from(self, w, rows: np.ndarray, elements=None) -> np.ndarray:
-        """Stress components (3, T, E') (:meth:`ElementMeasure.stresses_from`)."""
-        return self.element_measure.stresses_from(w, rows, elements)
-
-    def measure_from(self, w, rows: np.ndarray, elements: np.ndarray) -> np.ndarray:
-        """Measure series (T, E') (:meth:`ElementMeasure.measure_from`)."""
-        return self.element_measure.measure_from(w, rows, elements)
-
-    def face_series(self, membrane, bending, elements: np.ndarray) -> np.ndarray:
-        """Both faces' measure (T, 2 E') (:meth:`ElementMeasure.face_series`)."""
-        return self.element_measure.face_series(membrane, bending, elements)
-
-    def measure_of(self, s: np.ndarray, elements=None) -> np.ndarray:
-        """Measure (T, E') of stress components (:meth:`ElementMeasure.measure_of`)."""
-        return self.element_measure.measure_of(s, elements)

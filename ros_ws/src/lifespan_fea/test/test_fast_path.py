@@ -55,8 +55,8 @@ def test_pruned_rul_is_exact(tool1_model, rng, contacts):
         history = _random_history(tool1_model, rng, n_samples=80, max_contacts=contacts,
                                   interior=contacts > 1)
         full = all_damage(tool1_model.measure_history(history), tool1_model.tool.material)
-        direct = all_damage(tool1_model.measure_of(direct_stress_history(tool1_model, history)),
-                            tool1_model.tool.material)
+        direct = all_damage(tool1_model.element_measure.measure_of(
+            direct_stress_history(tool1_model, history)), tool1_model.tool.material)
         assert np.allclose(full, direct, rtol=1e-9, atol=1e-12 * full.max())
         result = estimate_rul(tool1_model, history)
         assert result.max_damage == full.max()
@@ -228,8 +228,9 @@ def test_measure_from_the_loads_equals_the_measure_of_the_stresses(tool1_model, 
     # Mixed and shuffled: the result keeps the order asked for.
     elements = rng.permutation(np.concatenate([inside[:40], outline[:40]]))
     for el in (elements, outline[:10], inside[:10]):
-        fast = tool1_model.measure_from(wmat, rows, el)
-        ref = tool1_model.measure_of(tool1_model.stresses_from(wmat, rows, el), el)
+        measure = tool1_model.element_measure
+        fast = measure.measure_from(wmat, rows, el)
+        ref = measure.measure_of(measure.stresses_from(wmat, rows, el), el)
         assert fast.shape == ref.shape
         assert np.max(np.abs(fast - ref)) <= 1e-12 * np.max(np.abs(ref))
 
