@@ -99,6 +99,7 @@ RUN python3 -m venv --system-site-packages /opt/lifespan/venv \
         torch \
         numpy \
         scipy \
+        threadpoolctl \
         opencv-python-headless \
         rainflow \
         PyYAML \

@@ -31,7 +31,7 @@ PROVIDERS = {
     'cv2': ('rosdep', 'python3-opencv'), 'pyrealsense2': ('pip', 'pyrealsense2'),
     'rtde_control': ('pip', 'ur-rtde'), 'rtde_receive': ('pip', 'ur-rtde'),
     'dashboard_client': ('pip', 'ur-rtde'), 'std_srvs': ('rosdep', 'std_srvs'),
-    'ray': ('pip', 'ray'), 'tqdm': ('pip', 'tqdm'),
+    'ray': ('pip', 'ray'), 'tqdm': ('pip', 'tqdm'), 'threadpoolctl': ('pip', 'threadpoolctl'),
     'ament_index_python': ('rosdep', 'ament_index_python'),
 }
 PROJECT = {p.name for p in SRC.iterdir() if (p / 'package.xml').is_file()}

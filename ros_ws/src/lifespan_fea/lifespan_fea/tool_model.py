@@ -118,14 +118,20 @@ class ToolModel:
         Load the outline responses from the cache, or compute and cache them.
 
         The natural frequencies (the conditioning's cutoff limit) are computed here too, at
-        preparation rather than at the first estimate.
+        preparation rather than at the first estimate. Both on one BLAS thread: OpenBLAS
+        splits its sums by the thread count, so a basis computed on two threads differs
+        from one computed on one by ~1e-12 relative, and every RUL after it in its last
+        digits. On one thread the basis, and an episode log, do not depend on the caller's
+        thread settings.
         """
-        if not self.config.conditioning.raw:
-            self.frequencies_hz
-        if self.cache_path is not None and self.basis.load(self.cache_path):
-            self.loaded_from_cache = True
-            return
-        self.basis.precompute_outline()
+        from threadpoolctl import threadpool_limits
+        with threadpool_limits(limits=1):
+            if not self.config.conditioning.raw:
+                self.frequencies_hz
+            if self.cache_path is not None and self.basis.load(self.cache_path):
+                self.loaded_from_cache = True
+                return
+            self.basis.precompute_outline()
         if self.cache_path is not None:
             try:
                 self.basis.save(self.cache_path)

@@ -125,6 +125,24 @@ def test_cache_round_trip_and_key(tmp_path, rng):
     assert not ToolModel(parse_tool(text, 'd'), cache_dir=tmp_path).loaded_from_cache
 
 
+def test_the_basis_does_not_depend_on_the_blas_thread_count(tmp_path):
+    """
+    Prepared under two BLAS threads or one, the cached basis is the same, byte for byte.
+
+    Without the one-thread preparation the two differ by ~1e-12 relative (OpenBLAS splits
+    its sums by the thread count), and so does every RUL computed from them.
+    """
+    from threadpoolctl import threadpool_limits
+    text = (TOOLS_DIR / 'tool1.yaml').read_text()
+    files = []
+    for threads in (2, 1):
+        with threadpool_limits(limits=threads):
+            model = ToolModel(parse_tool(text, 'tool1'), cache_dir=tmp_path / str(threads))
+        assert not model.loaded_from_cache
+        files.append(model.cache_path.read_bytes())
+    assert files[0] == files[1]
+
+
 def _edge_walk(model, rng, n=60):
     """Walk a contact along one outline edge, then over the corner onto the next."""
     mesh = model.mesh
