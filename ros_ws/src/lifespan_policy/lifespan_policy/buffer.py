@@ -11,8 +11,8 @@ transition of an episode once its RUL is known). ``ours_damage`` (outside the pa
 ``life_reward='damage'``) trains on R_task + gamma_b^(T - t) R_dmg^(e) for *every* ended
 episode, with R_dmg^(e) = -(D_e - D_lower) / max(D_upper - D_lower, D_lower), D_e =
 1 / (RUL_e + 1) the execution's damage and the bounds ARN's (percentiles of the last 500
-episodes' damages, all of them, EMA-smoothed), linear and unclipped
-(:meth:`LifespanReplayBuffer.damage_reward`). An SB3 ``ReplayBuffer`` subclass, passed
+successful episodes' damages, EMA-smoothed, as ARN's bounds move with successful episodes
+only), linear and unclipped (:meth:`LifespanReplayBuffer.damage_reward`). An SB3 ``ReplayBuffer`` subclass, passed
 to SAC as ``replay_buffer_class`` (``HerReplayBuffer`` is the precedent for episode
 bookkeeping and relabelling at sampling time):
 
@@ -159,8 +159,12 @@ class LifespanReplayBuffer(ReplayBuffer):
         if self.life_reward == 'arn' and how != 'cut':
             self.normalizer.end_episode(float(value) if success and finite else None)
         elif self.life_reward == 'damage' and how != 'cut':
-            # every ended episode's damage joins the bounds' history, success or not
-            self.normalizer.end_episode(float(damage_of(value)) if finite else None)
+            # The bounds are the damage of executions that do the task. With every episode's
+            # in them, the early ones that touch nothing (D = 1e-12, the RUL cap) set both
+            # bounds, and the first contact cost -1e3 to -1e6: SAC learnt to touch nothing
+            # (0 successes in 2,500 episodes, Object-Moving Tool1 s1 and Tool4 s0).
+            self.normalizer.end_episode(float(damage_of(value)) if success and finite
+                                        else None)
         self.episodes_ended += 1
         self._current[env] = self._next_id
         self._next_id += 1

@@ -256,25 +256,28 @@ def test_ours_damage_rewards_every_episode_by_its_damage_worked_by_hand():
     """
     Check ours_damage's reward on every ended episode, success or not, unclipped.
 
-    R_dmg = -(D - D_lower) / (D_upper - D_lower), D = 1 / (RUL + 1).
+    R_dmg = -(D - D_lower) / max(D_upper - D_lower, D_lower), D = 1 / (RUL + 1); the bounds
+    from the successful episodes' damages only.
     """
     buf = _buffer(gamma_b=0.5, life_reward='damage')
     _episode(buf, 2, rul=9.0, task_success=True)        # D = 0.1: bounds (0.1, 0.1)
-    _episode(buf, 2, rul=3.0, task_success=False)       # D = 0.25: bounds (0.1, 0.25)
-    # beta = 0, alpha_s = 1: the bounds are the min and max of the damages so far
+    _episode(buf, 2, rul=3.0, task_success=True)        # D = 0.25: bounds (0.1, 0.25)
+    # beta = 0, alpha_s = 1: the bounds are the min and max of the successful damages
     assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 0.25))
     _episode(buf, 2, rul=-0.9, task_success=False)      # broke the tool: D = 10
-    assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 10.0))
-    r = _rewards(buf, range(6))
-    # with bounds (0.1, 10): R_dmg = -(D - 0.1) / 9.9, weights 0.5^(1 - t)
-    dmg = [-(d - 0.1) / 9.9 for d in (0.1, 0.25, 10.0)]
+    _episode(buf, 2, rul=99.0, task_success=False)      # touched little: D = 0.01
+    # failed episodes pay (or earn) by their damage, and do not move the bounds
+    assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 0.25))
+    r = _rewards(buf, range(8))
+    # scale max(0.25 - 0.1, 0.1) = 0.15: R_dmg = 0, -1, -(10 - 0.1) / 0.15 = -66,
+    # -(0.01 - 0.1) / 0.15 = +0.6; weights 0.5^(1 - t), task reward -1 per step
+    dmg = [0.0, -1.0, -66.0, 0.6]
     expect = []
     for d in dmg:
         expect += [-1 + 0.5 * d, -1 + d]
     assert r == pytest.approx(expect, rel=1e-6)
-    # the failed gentle episode still pays for its damage, and the breaking one costs the
-    # most (-1 at its end: the whole range), the gentlest nothing
-    assert r[5] < r[3] < r[1] == pytest.approx(-1.0)
+    # the breaking execution costs 66 times the successful range, with no saturation
+    assert r[5] < r[3] < r[1] < r[7]
 
 
 def test_ours_damage_is_not_saturated_by_a_breaking_execution():
