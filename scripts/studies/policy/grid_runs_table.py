@@ -48,13 +48,17 @@ def rows(folder: pathlib.Path, window: int):
                       'stops': s.get('envelope_stops'), 'peak': s.get('peak_force_median_n'),
                       'peak_max': s.get('peak_force_max_n'), 'life': s.get('life_executions'),
                       'life_low': s.get('life_low'), 'life_high': s.get('life_high')})
-    order = {'ours': 0, 'baseline': 1, 'static': 2, 'torque': 3}
+    order = {'ours': 0, 'baseline': 1, 'static': 2, 'torque': 3, 'ours_damage': 4}
     found.sort(key=lambda r: (r['task'], r['tool'], r['seed'], order.get(r['method'], 9)))
     return found
 
 
 def print_forces(found, window: int) -> None:
-    """Print the runs with the envelope's columns, then ours / baseline per seed."""
+    """
+    Print the runs with the envelope's columns, then the factors per seed.
+
+    Ours / baseline, and ours_damage / baseline and / ours where ours_damage was run.
+    """
     print('| task | tool | seed | method | training success per %d episodes | eval success '
           '| envelope stops | peak force, median / max (N) | mean RUL | median RUL | L (90%%) |'
           % window)
@@ -69,14 +73,17 @@ def print_forces(found, window: int) -> None:
     by = {}
     for r in found:
         by.setdefault((r['task'], r['tool'], r['seed']), {})[r['method']] = r
-    print('\n| task | tool | seed | ours / baseline, mean RUL | median RUL | L |')
-    print('|---|---|---|---|---|---|')
-    for (task, tool, seed), m in sorted(by.items()):
-        if 'ours' in m and 'baseline' in m:
-            o, b = m['ours'], m['baseline']
-            print('| %s | %s | %d | %.3gx | %.3gx | %.3gx |' % (
-                task, tool, seed, o['mean'] / b['mean'], o['median'] / b['median'],
-                o['life'] / b['life']))
+    pairs = [('ours', 'baseline')] + [('ours_damage', against) for against in (
+        'baseline', 'ours') if any('ours_damage' in m for m in by.values())]
+    for method, against in pairs:
+        print('\n| task | tool | seed | %s / %s, mean RUL | median RUL | L |' % (method, against))
+        print('|---|---|---|---|---|---|')
+        for (task, tool, seed), m in sorted(by.items()):
+            if method in m and against in m:
+                o, b = m[method], m[against]
+                print('| %s | %s | %d | %.3gx | %.3gx | %.3gx |' % (
+                    task, tool, seed, o['mean'] / b['mean'], o['median'] / b['median'],
+                    o['life'] / b['life']))
 
 
 def main(argv=None) -> int:
