@@ -9,11 +9,12 @@ step T (its own last step) and was successful trains on
 where norm_e uses the normaliser's bounds *at sampling time* (Algorithm 1 relabels every
 transition of an episode once its RUL is known). ``ours_damage`` (outside the paper,
 ``life_reward='damage'``) trains on R_task + gamma_b^(T - t) R_dmg^(e) for *every* ended
-episode, with R_dmg^(e) = -(D_e - D_lower) / max(D_upper - D_lower, D_lower), D_e =
-1 / (RUL_e + 1) the execution's damage and the bounds ARN's (percentiles of the last 500
+episode, with R_dmg^(e) = 1{success} - D_e / D_upper, D_e = 1 / (RUL_e + 1) the
+execution's damage and D_upper ARN's upper bound (the 95th percentile of the last 500
 successful episodes' damages, EMA-smoothed, as ARN's bounds move with successful episodes
-only), linear and unclipped (:meth:`LifespanReplayBuffer.damage_reward`). An SB3 ``ReplayBuffer`` subclass, passed
-to SAC as ``replay_buffer_class`` (``HerReplayBuffer`` is the precedent for episode
+only), linear and unclipped (:meth:`LifespanReplayBuffer.damage_reward`).
+
+An SB3 ``ReplayBuffer`` subclass, passed to SAC as ``replay_buffer_class`` (``HerReplayBuffer`` is the precedent for episode
 bookkeeping and relabelling at sampling time):
 
 - every transition stores its step index t and its episode id;
@@ -197,7 +198,7 @@ class LifespanReplayBuffer(ReplayBuffer):
         if not ok.any():
             return out
         if self.life_reward == 'damage':
-            r = self.damage_reward(damage_of(value[ok]))
+            r = self.damage_reward(damage_of(value[ok]), success[ok])
         elif self.life_reward == 'arn':
             r = self.normalizer.normalize(value[ok])
         else:                                   # static: R = -1 / eta + 1
@@ -206,22 +207,25 @@ class LifespanReplayBuffer(ReplayBuffer):
         out[ok] = self.gamma_b ** (last[ok] - t) * r
         return out
 
-    def damage_reward(self, damage: np.ndarray) -> np.ndarray:
+    def damage_reward(self, damage: np.ndarray, success: np.ndarray) -> np.ndarray:
         """
-        Return ours_damage's R_dmg = -(D - D_lower) / scale of damages D (0 before bounds).
+        Return ours_damage's R_dmg = 1{success} - D / D_upper (0 before the bounds).
 
-        The scale is the bounds' spread, or D_lower where the spread is smaller (the bounds
-        coincide when every recent execution did the same, and a spread of 0 would make
-        every damage cost nothing). Linear and unclipped: a breaking execution costs in
-        proportion to its damage (lifespan_policy README, "ours_damage").
+        D_upper, ARN's upper bound of the successful executions' damages, is the damage
+        worth one success: a success within the bounds earns 0 to 1, an execution that
+        touches nothing earns 0, and any other pays for its damage, success or not. Linear
+        and unclipped: a breaking execution costs in proportion to its damage (lifespan_policy
+        README, "ours_damage"). Two forms before this one taught SAC to touch nothing
+        (0 successes in 2,000-2,500 episodes, Object-Moving Tool1 s0 and s1, Tool4 s0):
+        -(D - D_lower) / max(D_upper - D_lower, D_lower), with the bounds over every
+        episode (those that touched nothing set both at 1e-12, and a contact cost -1e3 to
+        -1e6) and over successful ones (touching nothing then earned up to +1, as much as
+        a gentle success, while the task reward pays little for success).
         """
-        lo, hi = self.normalizer.lower, self.normalizer.upper
-        if lo is None:
+        hi = self.normalizer.upper
+        if hi is None or not hi > 0:
             return np.zeros(np.shape(damage))
-        scale = max(hi - lo, lo)
-        if not scale > 0:
-            return np.zeros(np.shape(damage))
-        return -(np.asarray(damage, dtype=float) - lo) / scale
+        return np.asarray(success, dtype=float) - np.asarray(damage, dtype=float) / hi
 
     def _get_samples(self, batch_inds: np.ndarray, env=None) -> ReplayBufferSamples:
         """

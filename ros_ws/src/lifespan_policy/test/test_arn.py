@@ -256,8 +256,8 @@ def test_ours_damage_rewards_every_episode_by_its_damage_worked_by_hand():
     """
     Check ours_damage's reward on every ended episode, success or not, unclipped.
 
-    R_dmg = -(D - D_lower) / max(D_upper - D_lower, D_lower), D = 1 / (RUL + 1); the bounds
-    from the successful episodes' damages only.
+    R_dmg = 1{success} - D / D_upper, D = 1 / (RUL + 1); the bounds from the successful
+    episodes' damages only.
     """
     buf = _buffer(gamma_b=0.5, life_reward='damage')
     _episode(buf, 2, rul=9.0, task_success=True)        # D = 0.1: bounds (0.1, 0.1)
@@ -265,19 +265,22 @@ def test_ours_damage_rewards_every_episode_by_its_damage_worked_by_hand():
     # beta = 0, alpha_s = 1: the bounds are the min and max of the successful damages
     assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 0.25))
     _episode(buf, 2, rul=-0.9, task_success=False)      # broke the tool: D = 10
-    _episode(buf, 2, rul=99.0, task_success=False)      # touched little: D = 0.01
-    # failed episodes pay (or earn) by their damage, and do not move the bounds
-    assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 0.25))
-    r = _rewards(buf, range(8))
-    # scale max(0.25 - 0.1, 0.1) = 0.15: R_dmg = 0, -1, -(10 - 0.1) / 0.15 = -66,
-    # -(0.01 - 0.1) / 0.15 = +0.6; weights 0.5^(1 - t), task reward -1 per step
-    dmg = [0.0, -1.0, -66.0, 0.6]
+    _episode(buf, 2, rul=1e12, task_success=False)      # touched nothing: D = 1e-12
+    _episode(buf, 2, rul=-0.5, task_success=True)       # a success that broke it: D = 2
+    # failed episodes pay by their damage and do not move the bounds; the breaking
+    # success moves them (to (0.1, 2))
+    assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 2.0))
+    r = _rewards(buf, range(10))
+    # D_upper = 2: R_dmg = 1 - 0.05, 1 - 0.125, -5, -5e-13, 1 - 1 = 0; weights 0.5^(1 - t),
+    # task reward -1 per step
+    dmg = [0.95, 0.875, -5.0, -5e-13, 0.0]
     expect = []
     for d in dmg:
         expect += [-1 + 0.5 * d, -1 + d]
     assert r == pytest.approx(expect, rel=1e-6)
-    # the breaking execution costs 66 times the successful range, with no saturation
-    assert r[5] < r[3] < r[1] < r[7]
+    # the gentler success earns more; touching nothing earns nothing, as much as the
+    # success at the upper bound; the breaking failure costs in proportion to its damage
+    assert r[5] < r[9] < r[3] < r[1] and r[7] == pytest.approx(r[9])
 
 
 def test_ours_damage_is_not_saturated_by_a_breaking_execution():
@@ -287,15 +290,14 @@ def test_ours_damage_is_not_saturated_by_a_breaking_execution():
         _episode(buf, 1, rul=999.0, task_success=True)   # D = 1e-3
     _episode(buf, 1, rul=1.0, task_success=True)         # D = 0.5
     _episode(buf, 1, rul=-0.99, task_success=True)       # D = 100: the tool breaks
-    lo, hi = buf.normalizer.lower, buf.normalizer.upper
-    # the 95th percentile of 62 damages, 60 of them 1e-3, is 1e-3: the bounds coincide,
-    # and the scale is the lower bound itself
-    assert lo == pytest.approx(1e-3) and hi == pytest.approx(1e-3)
+    hi = buf.normalizer.upper
+    # the 95th percentile of 62 damages, 60 of them 1e-3, is 1e-3 (EMA of equal values)
+    assert hi == pytest.approx(1e-3)
     r = _rewards(buf, [0, 60, 61]) + 1.0                 # life reward (task -1 each)
-    assert r[0] == pytest.approx(0.0, abs=1e-6)
-    # in proportion to the damage above the lower bound: no saturation
-    assert r[1] == pytest.approx(-(0.5 - 1e-3) / 1e-3, rel=1e-5)
-    assert r[2] == pytest.approx(-(100 - 1e-3) / 1e-3, rel=1e-5)
+    assert r[0] == pytest.approx(0.0, abs=1e-5)          # 1 - 1e-3 / 1e-3
+    # in proportion to the damage: no saturation
+    assert r[1] == pytest.approx(1 - 0.5 / 1e-3, rel=1e-5)
+    assert r[2] == pytest.approx(1 - 100 / 1e-3, rel=1e-5)
 
 
 def test_ours_damage_config():

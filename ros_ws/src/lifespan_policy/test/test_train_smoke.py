@@ -25,11 +25,11 @@ def test_a_short_run_trains_and_records_every_episode(method, tool1):
                                'baseline': 'none', 'ours_damage': 'damage'}[method]
     # The buffer's value is the method's: ARN over RULs for ours, over torques for torque.
     successes = [r for r in rows if r['success']]
-    if method in ('ours', 'torque'):
+    if method in ('ours', 'torque', 'ours_damage'):
         assert buf.normalizer.updates == len(successes)
-    if method == 'ours_damage':             # every episode's damage, success or not
-        assert buf.normalizer.updates == len(rows)
-        assert list(buf.normalizer.history) == pytest.approx([1 / (r['rul'] + 1) for r in rows])
+    if method == 'ours_damage':             # the successful episodes' damages
+        assert list(buf.normalizer.history) == pytest.approx(
+            [1 / (r['rul'] + 1) for r in successes])
     # A sampled batch is finite (the life reward never puts NaN into training).
     batch = buf.sample(32)
     assert np.all(np.isfinite(batch.rewards.numpy()))
