@@ -14,8 +14,9 @@ execution's damage and D_upper ARN's upper bound (the 95th percentile of the las
 successful episodes' damages, EMA-smoothed, as ARN's bounds move with successful episodes
 only), linear and unclipped (:meth:`LifespanReplayBuffer.damage_reward`).
 
-An SB3 ``ReplayBuffer`` subclass, passed to SAC as ``replay_buffer_class`` (``HerReplayBuffer`` is the precedent for episode
-bookkeeping and relabelling at sampling time):
+An SB3 ``ReplayBuffer`` subclass, passed to SAC as ``replay_buffer_class``
+(``HerReplayBuffer`` is the precedent for episode bookkeeping and relabelling at sampling
+time):
 
 - every transition stores its step index t and its episode id;
 - when an episode ends, its value (the RUL, or the torque for the torque baseline) and
