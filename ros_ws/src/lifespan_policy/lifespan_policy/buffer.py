@@ -10,9 +10,10 @@ where norm_e uses the normaliser's bounds *at sampling time* (Algorithm 1 relabe
 transition of an episode once its RUL is known). ``ours_damage`` (outside the paper,
 ``life_reward='damage'``) trains on R_task + gamma_b^(T - t) R_dmg^(e) for *every* ended
 episode, with R_dmg^(e) = 1{success} - D_e / D_upper, D_e = 1 / (RUL_e + 1) the
-execution's damage and D_upper ARN's upper bound (the 95th percentile of the last 500
-successful episodes' damages, EMA-smoothed, as ARN's bounds move with successful episodes
-only), linear and unclipped (:meth:`LifespanReplayBuffer.damage_reward`).
+execution's damage and D_upper ARN's upper bound (the 95th percentile of the damages of
+the last 500 episodes that loaded the tool, success or not, EMA-smoothed; an episode whose
+RUL reached ``untouched_rul``, the RUL cap, loaded nothing and moves no bound), linear and
+unclipped (:meth:`LifespanReplayBuffer.damage_reward`).
 
 An SB3 ``ReplayBuffer`` subclass, passed to SAC as ``replay_buffer_class``
 (``HerReplayBuffer`` is the precedent for episode bookkeeping and relabelling at sampling
@@ -72,7 +73,7 @@ class LifespanReplayBuffer(ReplayBuffer):
                  n_envs: int = 1, optimize_memory_usage: bool = False,
                  handle_timeout_termination: bool = True, gamma_b: float = 0.95,
                  life_reward: str = 'arn', value_key: str = 'rul',
-                 arn: Optional[ArnConfig] = None):
+                 arn: Optional[ArnConfig] = None, untouched_rul: Optional[float] = None):
         super().__init__(buffer_size, observation_space, action_space, device=device,
                          n_envs=n_envs, optimize_memory_usage=optimize_memory_usage,
                          handle_timeout_termination=handle_timeout_termination)
@@ -86,6 +87,8 @@ class LifespanReplayBuffer(ReplayBuffer):
         self.gamma_b = float(gamma_b)
         self.life_reward = life_reward
         self.value_key = value_key
+        #: ours_damage: an episode of this RUL or more loaded nothing (None: every one did)
+        self.untouched_rul = untouched_rul
         self.normalizer = AdaptiveRewardNormalizer(arn or ArnConfig())
         shape = (self.buffer_size, self.n_envs)
         self.steps = np.zeros(shape, dtype=np.int64)
@@ -161,12 +164,11 @@ class LifespanReplayBuffer(ReplayBuffer):
         if self.life_reward == 'arn' and how != 'cut':
             self.normalizer.end_episode(float(value) if success and finite else None)
         elif self.life_reward == 'damage' and how != 'cut':
-            # The bounds are the damage of executions that do the task. With every episode's
-            # in them, the early ones that touch nothing (D = 1e-12, the RUL cap) set both
-            # bounds, and the first contact cost -1e3 to -1e6: SAC learnt to touch nothing
-            # (0 successes in 2,500 episodes, Object-Moving Tool1 s1 and Tool4 s0).
-            self.normalizer.end_episode(float(damage_of(value)) if success and finite
-                                        else None)
+            # The bound is the damage of executions that load the tool, success or not: the
+            # ones that touch nothing (D = 1e-12 at the RUL cap) would set it at 1e-12, and
+            # the successful ones alone set it 10-1000x below the early contacts (README).
+            touched = finite and (self.untouched_rul is None or value < self.untouched_rul)
+            self.normalizer.end_episode(float(damage_of(value)) if touched else None)
         self.episodes_ended += 1
         self._current[env] = self._next_id
         self._next_id += 1
@@ -212,16 +214,12 @@ class LifespanReplayBuffer(ReplayBuffer):
         """
         Return ours_damage's R_dmg = 1{success} - D / D_upper (0 before the bounds).
 
-        D_upper, ARN's upper bound of the successful executions' damages, is the damage
-        worth one success: a success within the bounds earns 0 to 1, an execution that
-        touches nothing earns 0, and any other pays for its damage, success or not. Linear
-        and unclipped: a breaking execution costs in proportion to its damage (lifespan_policy
-        README, "ours_damage"). Two forms before this one taught SAC to touch nothing
-        (0 successes in 2,000-2,500 episodes, Object-Moving Tool1 s0 and s1, Tool4 s0):
-        -(D - D_lower) / max(D_upper - D_lower, D_lower), with the bounds over every
-        episode (those that touched nothing set both at 1e-12, and a contact cost -1e3 to
-        -1e6) and over successful ones (touching nothing then earned up to +1, as much as
-        a gentle success, while the task reward pays little for success).
+        D_upper, ARN's upper bound of the damages of the executions that loaded the tool,
+        is the damage worth one success: a success within it earns 0 to 1, an execution
+        that touches nothing earns 0, and any other pays for its damage, success or not.
+        Linear and unclipped: a breaking execution costs in proportion to its damage
+        (lifespan_policy README, "ours_damage", with the forms before this one and why
+        they taught SAC to touch nothing).
         """
         hi = self.normalizer.upper
         if hi is None or not hi > 0:

@@ -177,7 +177,9 @@ def buffer_kwargs(config: TrainConfig) -> Dict:
     return {'gamma_b': config.decay, 'life_reward': life[config.method],
             'value_key': 'torque' if config.method == 'torque' else 'rul',
             'arn': ArnConfig(mode=config.arn_mode, invert=config.method == 'torque'),
-            'handle_timeout_termination': config.time_limit_bootstrap}
+            'handle_timeout_termination': config.time_limit_bootstrap,
+            # an episode at the RUL cap loaded nothing (ours_damage's bound leaves it out)
+            'untouched_rul': config.rul_cap}
 
 
 def fea_estimator(model, cap: float = RUL_CAP) -> Callable:

@@ -256,31 +256,29 @@ def test_ours_damage_rewards_every_episode_by_its_damage_worked_by_hand():
     """
     Check ours_damage's reward on every ended episode, success or not, unclipped.
 
-    R_dmg = 1{success} - D / D_upper, D = 1 / (RUL + 1); the bounds from the successful
-    episodes' damages only.
+    R_dmg = 1{success} - D / D_upper, D = 1 / (RUL + 1); the bound from the damages of
+    the episodes that loaded the tool (RUL below the cap), success or not.
     """
-    buf = _buffer(gamma_b=0.5, life_reward='damage')
+    buf = _buffer(gamma_b=0.5, life_reward='damage', untouched_rul=1e12)
     _episode(buf, 2, rul=9.0, task_success=True)        # D = 0.1: bounds (0.1, 0.1)
-    _episode(buf, 2, rul=3.0, task_success=True)        # D = 0.25: bounds (0.1, 0.25)
-    # beta = 0, alpha_s = 1: the bounds are the min and max of the successful damages
+    _episode(buf, 2, rul=3.0, task_success=False)       # D = 0.25: bounds (0.1, 0.25)
+    _episode(buf, 2, rul=1e12, task_success=False)      # touched nothing: no bound moves
+    # beta = 0, alpha_s = 1: the bounds are the min and max of the damages that count
     assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 0.25))
-    _episode(buf, 2, rul=-0.9, task_success=False)      # broke the tool: D = 10
-    _episode(buf, 2, rul=1e12, task_success=False)      # touched nothing: D = 1e-12
-    _episode(buf, 2, rul=-0.5, task_success=True)       # a success that broke it: D = 2
-    # failed episodes pay by their damage and do not move the bounds; the breaking
-    # success moves them (to (0.1, 2))
+    _episode(buf, 2, rul=-0.5, task_success=False)      # broke the tool: D = 2
     assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 2.0))
+    _episode(buf, 2, rul=19.0, task_success=True)       # D = 0.05
     r = _rewards(buf, range(10))
-    # D_upper = 2: R_dmg = 1 - 0.05, 1 - 0.125, -5, -5e-13, 1 - 1 = 0; weights 0.5^(1 - t),
+    # D_upper = 2: R_dmg = 1 - 0.05, -0.125, -5e-13, -1, 1 - 0.025; weights 0.5^(1 - t),
     # task reward -1 per step
-    dmg = [0.95, 0.875, -5.0, -5e-13, 0.0]
+    dmg = [0.95, -0.125, -5e-13, -1.0, 0.975]
     expect = []
     for d in dmg:
         expect += [-1 + 0.5 * d, -1 + d]
     assert r == pytest.approx(expect, rel=1e-6)
-    # the gentler success earns more; touching nothing earns nothing, as much as the
-    # success at the upper bound; the breaking failure costs in proportion to its damage
-    assert r[5] < r[9] < r[3] < r[1] and r[7] == pytest.approx(r[9])
+    # the gentler success earns more; touching nothing earns nothing; a failure pays for
+    # its damage, the breaking one the most
+    assert r[7] < r[3] < r[5] < r[1] < r[9]
 
 
 def test_ours_damage_is_not_saturated_by_a_breaking_execution():

@@ -25,11 +25,14 @@ def test_a_short_run_trains_and_records_every_episode(method, tool1):
                                'baseline': 'none', 'ours_damage': 'damage'}[method]
     # The buffer's value is the method's: ARN over RULs for ours, over torques for torque.
     successes = [r for r in rows if r['success']]
-    if method in ('ours', 'torque', 'ours_damage'):
+    if method in ('ours', 'torque'):
         assert buf.normalizer.updates == len(successes)
-    if method == 'ours_damage':             # the successful episodes' damages
+    if method == 'ours_damage':             # every episode that loaded the tool
+        touched = [r for r in rows if r['rul'] < buf.untouched_rul]
+        assert buf.untouched_rul == TrainConfig().rul_cap and touched
+        assert buf.normalizer.updates == len(touched)
         assert list(buf.normalizer.history) == pytest.approx(
-            [1 / (r['rul'] + 1) for r in successes])
+            [1 / (r['rul'] + 1) for r in touched])
     # A sampled batch is finite (the life reward never puts NaN into training).
     batch = buf.sample(32)
     assert np.all(np.isfinite(batch.rewards.numpy()))
