@@ -9,7 +9,8 @@ step T (its own last step) and was successful trains on
 where norm_e uses the normaliser's bounds *at sampling time* (Algorithm 1 relabels every
 transition of an episode once its RUL is known). ``ours_damage`` (outside the paper,
 ``life_reward='damage'``) trains on R_task + gamma_b^(T - t) R_dmg^(e) for *every* ended
-episode, with R_dmg^(e) = 1{success} - D_e / D_upper, D_e = 1 / (RUL_e + 1) the
+episode, with R_dmg^(e) = 1{success} - p D_e / D_upper, p the success share of the last
+500 ended episodes (the cost of damage grows as the task is learnt), D_e = 1 / (RUL_e + 1) the
 execution's damage and D_upper ARN's upper bound (the 95th percentile of the damages of
 the last 500 episodes that loaded the tool, success or not, EMA-smoothed; an episode whose
 RUL reached ``untouched_rul``, the RUL cap, loaded nothing and moves no bound), linear and
@@ -40,6 +41,7 @@ time):
   under the cut episode's id and got another episode's R_life).
 """
 
+from collections import deque
 import math
 from typing import Any, Dict, List, Optional
 
@@ -89,6 +91,8 @@ class LifespanReplayBuffer(ReplayBuffer):
         self.value_key = value_key
         #: ours_damage: an episode of this RUL or more loaded nothing (None: every one did)
         self.untouched_rul = untouched_rul
+        #: ours_damage: the last ended episodes' successes (p, the weight of the damage cost)
+        self.recent_success: deque = deque(maxlen=(arn or ArnConfig()).capacity)
         self.normalizer = AdaptiveRewardNormalizer(arn or ArnConfig())
         shape = (self.buffer_size, self.n_envs)
         self.steps = np.zeros(shape, dtype=np.int64)
@@ -169,6 +173,7 @@ class LifespanReplayBuffer(ReplayBuffer):
             # the successful ones alone set it 10-1000x below the early contacts (README).
             touched = finite and (self.untouched_rul is None or value < self.untouched_rul)
             self.normalizer.end_episode(float(damage_of(value)) if touched else None)
+            self.recent_success.append(bool(success))
         self.episodes_ended += 1
         self._current[env] = self._next_id
         self._next_id += 1
@@ -212,19 +217,23 @@ class LifespanReplayBuffer(ReplayBuffer):
 
     def damage_reward(self, damage: np.ndarray, success: np.ndarray) -> np.ndarray:
         """
-        Return ours_damage's R_dmg = 1{success} - D / D_upper (0 before the bounds).
+        Return ours_damage's R_dmg = 1{success} - p D / D_upper (0 before the bound).
 
         D_upper, ARN's upper bound of the damages of the executions that loaded the tool,
-        is the damage worth one success: a success within it earns 0 to 1, an execution
-        that touches nothing earns 0, and any other pays for its damage, success or not.
-        Linear and unclipped: a breaking execution costs in proportion to its damage
-        (lifespan_policy README, "ours_damage", with the forms before this one and why
-        they taught SAC to touch nothing).
+        is the damage worth one success once the task is learnt; p, the success share of
+        the last ended episodes, weighs the cost: 0 while nothing succeeds (then R_dmg is
+        the success alone, and exploring the contacts costs nothing), towards 1 as the
+        task is learnt. An execution that touches nothing earns 0; every other pays for its
+        damage, success or not. Linear and unclipped in D: a breaking execution costs in
+        proportion to its damage (lifespan_policy README, "ours_damage", with the forms
+        before this one and why they taught SAC to touch nothing).
         """
         hi = self.normalizer.upper
         if hi is None or not hi > 0:
             return np.zeros(np.shape(damage))
-        return np.asarray(success, dtype=float) - np.asarray(damage, dtype=float) / hi
+        recent = getattr(self, 'recent_success', ())
+        p = float(np.mean(recent)) if len(recent) else 0.0
+        return np.asarray(success, dtype=float) - p * np.asarray(damage, dtype=float) / hi
 
     def _get_samples(self, batch_inds: np.ndarray, env=None) -> ReplayBufferSamples:
         """

@@ -256,8 +256,9 @@ def test_ours_damage_rewards_every_episode_by_its_damage_worked_by_hand():
     """
     Check ours_damage's reward on every ended episode, success or not, unclipped.
 
-    R_dmg = 1{success} - D / D_upper, D = 1 / (RUL + 1); the bound from the damages of
-    the episodes that loaded the tool (RUL below the cap), success or not.
+    R_dmg = 1{success} - p D / D_upper, D = 1 / (RUL + 1), p the recent success share;
+    the bound from the damages of the episodes that loaded the tool (RUL below the cap),
+    success or not.
     """
     buf = _buffer(gamma_b=0.5, life_reward='damage', untouched_rul=1e12)
     _episode(buf, 2, rul=9.0, task_success=True)        # D = 0.1: bounds (0.1, 0.1)
@@ -269,9 +270,10 @@ def test_ours_damage_rewards_every_episode_by_its_damage_worked_by_hand():
     assert (buf.normalizer.lower, buf.normalizer.upper) == pytest.approx((0.1, 2.0))
     _episode(buf, 2, rul=19.0, task_success=True)       # D = 0.05
     r = _rewards(buf, range(10))
-    # D_upper = 2: R_dmg = 1 - 0.05, -0.125, -5e-13, -1, 1 - 0.025; weights 0.5^(1 - t),
-    # task reward -1 per step
-    dmg = [0.95, -0.125, -5e-13, -1.0, 0.975]
+    assert list(buf.recent_success) == [True, False, False, False, True]
+    # p = 2 / 5, D_upper = 2: R_dmg = 1 - 0.4 x (0.05, 0.125, 5e-13, 1, 0.025) for the
+    # successes, minus only for the failures; weights 0.5^(1 - t), task reward -1 per step
+    dmg = [0.98, -0.05, -2e-13, -0.4, 0.99]
     expect = []
     for d in dmg:
         expect += [-1 + 0.5 * d, -1 + d]
