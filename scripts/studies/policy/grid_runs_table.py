@@ -19,7 +19,7 @@ import csv
 import json
 import pathlib
 
-from lifespan_policy.report import label
+from lifespan_policy.report import converged, label
 
 
 def training(path: pathlib.Path, window: int):
@@ -81,9 +81,12 @@ def print_forces(found, window: int) -> None:
         for (task, tool, seed), m in sorted(by.items()):
             if method in m and against in m:
                 o, b = m[method], m[against]
-                print('| %s | %s | %d | %.3gx | %.3gx | %.3gx |' % (
+                # a factor of a run that did not learn the task measures that, not the tool
+                apart = ('' if converged(o['success'], b['success']) else
+                         ' (success %.2f / %.2f: not comparable)' % (o['success'], b['success']))
+                print('| %s | %s | %d | %.3gx | %.3gx | %.3gx%s |' % (
                     task, tool, seed, o['mean'] / b['mean'], o['median'] / b['median'],
-                    o['life'] / b['life']))
+                    o['life'] / b['life'], apart))
 
 
 def main(argv=None) -> int:
