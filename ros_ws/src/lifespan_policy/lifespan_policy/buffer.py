@@ -114,6 +114,13 @@ class LifespanReplayBuffer(ReplayBuffer):
         self.cut_episodes = 0
         self.bad_steps = 0
 
+    def __setstate__(self, state: Dict[str, Any]) -> None:
+        """Restore a pickled buffer (a checkpoint's); fields it predates get their defaults."""
+        self.__dict__.update(state)
+        self.__dict__.setdefault('untouched_rul', None)
+        if 'recent_success' not in self.__dict__:
+            self.recent_success = deque(maxlen=self.normalizer.config.capacity)
+
     def _open(self, episode: int) -> None:
         k = episode % len(self._ep_owner)
         self._ep_owner[k], self._ep_last[k] = episode, -1
@@ -231,7 +238,7 @@ class LifespanReplayBuffer(ReplayBuffer):
         hi = self.normalizer.upper
         if hi is None or not hi > 0:
             return np.zeros(np.shape(damage))
-        recent = getattr(self, 'recent_success', ())
+        recent = self.recent_success
         p = float(np.mean(recent)) if len(recent) else 0.0
         return np.asarray(success, dtype=float) - p * np.asarray(damage, dtype=float) / hi
 

@@ -300,6 +300,23 @@ def test_ours_damage_is_not_saturated_by_a_breaking_execution():
     assert r[2] == pytest.approx(1 - 100 / 1e-3, rel=1e-5)
 
 
+def test_a_buffer_pickled_before_ours_damage_fields_resumes_with_their_defaults():
+    """A checkpoint's buffer written before untouched_rul and recent_success existed."""
+    import pickle
+    buf = _buffer(life_reward='damage', untouched_rul=1e12)
+    _episode(buf, 2, rul=9.0, task_success=True)
+    state = dict(buf.__dict__)
+    del state['untouched_rul'], state['recent_success']
+    old = LifespanReplayBuffer.__new__(LifespanReplayBuffer)
+    old.__dict__.update(state)
+    again = pickle.loads(pickle.dumps(old))
+    assert again.untouched_rul is None and list(again.recent_success) == []
+    _episode(again, 2, rul=3.0, task_success=False)      # ends an episode: no AttributeError
+    assert list(again.recent_success) == [False]
+    same = pickle.loads(pickle.dumps(buf))                # a current one keeps its fields
+    assert same.untouched_rul == 1e12 and list(same.recent_success) == [True]
+
+
 def test_ours_damage_config():
     from lifespan_policy.train import buffer_kwargs, TrainConfig
     kw = buffer_kwargs(TrainConfig(method='ours_damage'))
