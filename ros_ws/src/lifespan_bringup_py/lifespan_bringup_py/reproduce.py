@@ -491,29 +491,28 @@ def _q1_rows(runs: Dict, method: str) -> List[str]:
     return rows
 
 
-def _per_seed(runs: Dict, task: str, tool: str, method: str, against: str, key: str) -> str:
-    return _x(paired_factor(runs, task, tool, method, against, key=key))
+#: the both-metrics table's factor columns: (method, against, summary key)
+LIFE_COLUMNS = (('ours', 'baseline', 'rul_mean'), ('ours', 'baseline', 'life_executions'))
+DAMAGE_COLUMNS = (('ours_damage', 'baseline', 'rul_mean'),
+                  ('ours_damage', 'baseline', 'life_executions'),
+                  ('ours_damage', 'ours', 'life_executions'))
 
 
-def _life_rows(runs: Dict, task: str, tools) -> List[str]:
+def _life_rows(runs: Dict, task: str, tools, damage: bool) -> List[str]:
     """
     Return the rows of the table on both metrics: the factors by mean RUL and by L.
 
     L (``life_executions``): the executions a tool lasts when the evaluation's trials are
-    repeated in turn (lifespan_policy.tool_life). ``ours_damage``'s columns are there when
-    it was run.
+    repeated in turn (lifespan_policy.tool_life). With ``damage``, ``ours_damage``'s
+    columns and its success follow.
     """
-    damage = any(key[0] == task and key[2] == 'ours_damage' for key in runs)
+    columns = LIFE_COLUMNS + (DAMAGE_COLUMNS if damage else ())
     rows = []
     for tool in tools:
-        cells = [tool, _per_seed(runs, task, tool, 'ours', 'baseline', 'rul_mean'),
-                 _per_seed(runs, task, tool, 'ours', 'baseline', 'life_executions')]
+        cells = [tool] + [_x(paired_factor(runs, task, tool, method, against, key=key))
+                          for method, against, key in columns]
         if damage:
-            cells += [_per_seed(runs, task, tool, 'ours_damage', 'baseline', 'rul_mean'),
-                      _per_seed(runs, task, tool, 'ours_damage', 'baseline',
-                                'life_executions'),
-                      _per_seed(runs, task, tool, 'ours_damage', 'ours', 'life_executions'),
-                      _success(runs, task, tool, 'ours_damage')]
+            cells.append(_success(runs, task, tool, 'ours_damage'))
         rows.append('| %s |' % ' | '.join(cells))
     return rows
 
@@ -534,7 +533,7 @@ def life_markdown(runs: Dict) -> List[str]:
             head += ['ours_damage / baseline, mean RUL', 'ours_damage / baseline, L',
                      'ours_damage / ours, L', 'success ours_damage']
         lines += ['', '### %s' % task, '', '| %s |' % ' | '.join(head),
-                  '|%s' % ('---|' * len(head))] + _life_rows(runs, task, tools)
+                  '|%s' % ('---|' * len(head))] + _life_rows(runs, task, tools, damage)
     return lines
 
 
